@@ -1,0 +1,54 @@
+// reflpose: relative camera pose and shape from the reflections of a shiny object.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <iostream>
+
+#include "commands.h"
+
+#ifndef REFLPOSE_VERSION
+#define REFLPOSE_VERSION "0.0.0"
+#endif
+
+namespace reflpose::cli {
+
+void CheckOutputFile(const std::string& path, bool force) {
+  namespace fs = std::filesystem;
+  if (fs::exists(path) && !force) {
+    throw CommandError(path + " already exists; pass --force to overwrite it");
+  }
+  const fs::path parent = fs::path(path).parent_path();
+  if (!parent.empty() && !fs::is_directory(parent)) {
+    throw CommandError("output directory " + parent.string() + " does not exist");
+  }
+}
+
+}  // namespace reflpose::cli
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "reflpose - relative camera pose (and shape) of two orthographic views of a shiny,\n"
+      "textureless object from pixel, 3D (normal) and reflection correspondences."};
+  app.set_version_flag("--version", std::string("reflpose ") + REFLPOSE_VERSION);
+  app.require_subcommand(1);
+  reflpose::cli::RegisterSolveCommand(app);
+  reflpose::cli::RegisterSynthCommand(app);
+  reflpose::cli::RegisterBenchCommand(app);
+  reflpose::cli::RegisterDemoCommand(app);
+  reflpose::cli::RegisterCompareCommand(app);
+  reflpose::cli::RegisterRenderCommand(app);
+  reflpose::cli::RegisterDatasetCommand(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const reflpose::cli::CommandError& e) {
+    std::fprintf(stderr, "reflpose: %s\n", e.what());
+    return e.code;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "reflpose: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

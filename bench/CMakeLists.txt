@@ -1,0 +1,6 @@
+add_executable(solver_bench solver_bench.cc)
+target_link_libraries(solver_bench PRIVATE reflpose_solver benchmark::benchmark reflpose_warnings)
+if(TARGET reflpose_render)
+  add_executable(render_bench render_bench.cc)
+  target_link_libraries(render_bench PRIVATE reflpose_render benchmark::benchmark reflpose_warnings)
+endif()

@@ -1,0 +1,131 @@
+#include "reflpose/io/corrs_io.h"
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+
+namespace reflpose {
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void Fail(const std::string& path, const std::string& what) {
+  throw std::runtime_error(path + ": " + what);
+}
+
+double Number(const std::string& path, const json& v, const std::string& where) {
+  if (!v.is_number()) Fail(path, where + " is not a number");
+  const double d = v.get<double>();
+  if (!std::isfinite(d)) Fail(path, where + " is not finite");
+  return d;
+}
+
+std::vector<double> Row(const std::string& path, const json& row, size_t expected,
+                        const std::string& where) {
+  if (!row.is_array()) Fail(path, where + " is not an array");
+  if (row.size() != expected) {
+    Fail(path, where + " has " + std::to_string(row.size()) + " numbers, expected " +
+                   std::to_string(expected));
+  }
+  std::vector<double> out(expected);
+  for (size_t k = 0; k < expected; ++k) {
+    out[k] = Number(path, row[k], where + " column " + std::to_string(k));
+  }
+  return out;
+}
+
+std::vector<double> Weights(const std::string& path, const json& j, const char* key,
+                            size_t n) {
+  std::vector<double> w;
+  if (!j.contains(key)) return w;
+  const json& a = j[key];
+  if (!a.is_array()) Fail(path, std::string("\"") + key + "\" is not an array");
+  if (a.size() != n) {
+    Fail(path, std::string("\"") + key + "\" has " + std::to_string(a.size()) +
+                   " entries for " + std::to_string(n) + " rows");
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const double v = Number(path, a[i], std::string(key) + "[" + std::to_string(i) + "]");
+    if (v < 0.0) Fail(path, std::string(key) + "[" + std::to_string(i) + "] is negative");
+    w.push_back(v);
+  }
+  return w;
+}
+
+}  // namespace
+
+CorrespondenceFile ReadCorrespondenceFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) Fail(path, "cannot open the file (does it exist and is it readable?)");
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::exception& e) {
+    // parse errors and out-of-range numbers (e.g. 1e999) alike
+    std::string msg = e.what();
+    const size_t k = msg.find(']');
+    Fail(path, "malformed JSON (" + (k == std::string::npos ? msg : msg.substr(k + 2)) + ")");
+  }
+  if (!j.is_object()) Fail(path, "expected a JSON object with \"pixel_normal\" and \"reflection\"");
+  if (!j.contains("pixel_normal")) Fail(path, "missing \"pixel_normal\" array");
+  if (!j["pixel_normal"].is_array()) Fail(path, "\"pixel_normal\" is not an array");
+  if (j.contains("reflection") && !j["reflection"].is_array()) {
+    Fail(path, "\"reflection\" is not an array");
+  }
+  CorrespondenceFile f;
+  const json& pn = j["pixel_normal"];
+  for (size_t i = 0; i < pn.size(); ++i) {
+    const auto r = Row(path, pn[i], 10, "pixel_normal row " + std::to_string(i));
+    PixelNormalCorr c;
+    c.uv1 = Vec2(r[0], r[1]);
+    c.uv2 = Vec2(r[2], r[3]);
+    c.n1 = Vec3(r[4], r[5], r[6]);
+    c.n2 = Vec3(r[7], r[8], r[9]);
+    f.corrs.pixel_normal.push_back(c);
+  }
+  if (j.contains("reflection")) {
+    const json& rf = j["reflection"];
+    for (size_t i = 0; i < rf.size(); ++i) {
+      const auto r = Row(path, rf[i], 6, "reflection row " + std::to_string(i));
+      f.corrs.reflection.push_back(ReflectionCorr{Vec3(r[0], r[1], r[2]), Vec3(r[3], r[4], r[5])});
+    }
+  }
+  f.corrs.pixel_normal_weight =
+      Weights(path, j, "pixel_normal_weight", f.corrs.pixel_normal.size());
+  f.corrs.reflection_weight = Weights(path, j, "reflection_weight", f.corrs.reflection.size());
+  if (j.contains("principal_point")) {
+    const auto r = Row(path, j["principal_point"], 2, "\"principal_point\"");
+    f.principal_point = Vec2(r[0], r[1]);
+  }
+  if (j.contains("pixels_per_unit")) {
+    const double s = Number(path, j["pixels_per_unit"], "\"pixels_per_unit\"");
+    if (!(s > 0.0)) Fail(path, "\"pixels_per_unit\" must be > 0");
+    f.pixels_per_unit = s;
+  }
+  return f;
+}
+
+void WriteCorrespondenceFile(const CorrespondenceFile& f, const std::string& path) {
+  json j;
+  j["pixel_normal"] = json::array();
+  for (const auto& c : f.corrs.pixel_normal) {
+    j["pixel_normal"].push_back({c.uv1.x(), c.uv1.y(), c.uv2.x(), c.uv2.y(), c.n1.x(), c.n1.y(),
+                                 c.n1.z(), c.n2.x(), c.n2.y(), c.n2.z()});
+  }
+  j["reflection"] = json::array();
+  for (const auto& c : f.corrs.reflection) {
+    j["reflection"].push_back({c.n1.x(), c.n1.y(), c.n1.z(), c.n2.x(), c.n2.y(), c.n2.z()});
+  }
+  if (!f.corrs.pixel_normal_weight.empty()) j["pixel_normal_weight"] = f.corrs.pixel_normal_weight;
+  if (!f.corrs.reflection_weight.empty()) j["reflection_weight"] = f.corrs.reflection_weight;
+  if (f.principal_point) j["principal_point"] = {f.principal_point->x(), f.principal_point->y()};
+  if (f.pixels_per_unit) j["pixels_per_unit"] = *f.pixels_per_unit;
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error(path + ": cannot open for writing");
+  out << std::setprecision(17) << j.dump() << "\n";
+  if (!out) throw std::runtime_error(path + ": write failed");
+}
+
+}  // namespace reflpose

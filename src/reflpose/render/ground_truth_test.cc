@@ -1,0 +1,301 @@
+// Ground-truth correspondences, RM layouts, pair directories, scene specs, neural BRDFs.
+#include <gtest/gtest.h>
+#include <tbb/parallel_for.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <dirent.h>
+#include <fstream>
+
+#include "reflpose/core/reflection.h"
+#include "reflpose/core/rotation.h"
+#include "reflpose/render/brdf.h"
+#include "reflpose/render/pair_io.h"
+#include "reflpose/render/reflectance_map.h"
+#include "reflpose/render/scene_spec.h"
+#include "reflpose/render/test_util.h"
+
+namespace reflpose {
+namespace {
+
+using nlohmann::json;
+
+PairRender RenderBumpyPair(Scene* out_scene = nullptr) {
+  PrimitiveOptions po = RandomPrimitive(42, 64);
+  po.type = PrimitiveType::kTorus;  // self-occluding: exercises the visibility test
+  po.bumps.count = 6;
+  auto mesh = std::make_shared<TriangleMesh>(MakePrimitive(po));
+  ProceduralEnvOptions eo;
+  eo.seed = 2;
+  auto env = MakeProceduralEnvironmentMap(eo);
+  auto brdf = std::make_shared<ConductorBrdf>(Vec3(0.9, 0.9, 0.9), 0.2);
+  const Mat3 R1 = test::RandomRotation(31);
+  const Mat3 R21 = EulerZXZToRotation<double>(DegToRad(20.0), DegToRad(35.0), DegToRad(-50.0));
+  Scene s = test::MakeScene(mesh, env, brdf, R1, R21.transpose() * R1, 96);
+  s.options.rm.resolution = 48;
+  s.options.rm.brdf_samples = s.options.rm.env_samples = 8;
+  s.options.max_pixel_corrs = 100000;
+  PairRender pr = RenderPair(s);
+  if (out_scene) *out_scene = s;
+  return pr;
+}
+
+TEST(GroundTruth, CorrespondencesReprojectExactlyAndNormalsAgree) {
+  Scene s;
+  const PairRender pr = RenderBumpyPair(&s);
+  const auto& c = pr.corrs;
+  ASSERT_GT(c.pixel_normal.size(), 500u);
+  ASSERT_EQ(c.pixel_normal.size(), c.points_world.size());
+  double max_reproj = 0, max_normal = 0, max_3d = 0;
+  for (size_t i = 0; i < c.pixel_normal.size(); ++i) {
+    const PixelNormalCorr& p = c.pixel_normal[i];
+    const Vec3 X = c.points_world[i];
+    const Vec3 q1 = s.camera1.Project(X), q2 = s.camera2.Project(X);
+    max_reproj = std::max({max_reproj, (q1.head<2>() - p.uv1).norm(), (q2.head<2>() - p.uv2).norm()});
+    // Camera-frame points: x1 = R21 x2 (t21 = 0: both cameras look at the world origin).
+    const Vec3 x1((p.uv1.x() - s.camera1.cu) / s.camera1.scale, (p.uv1.y() - s.camera1.cv) / s.camera1.scale, q1.z());
+    const Vec3 x2((p.uv2.x() - s.camera2.cu) / s.camera2.scale, (p.uv2.y() - s.camera2.cv) / s.camera2.scale, q2.z());
+    max_3d = std::max(max_3d, (x1 - pr.R21 * x2).norm());
+    max_normal = std::max(max_normal, (p.n1 - pr.R21 * p.n2).norm());
+    EXPECT_LT(p.n1.z(), 0.0);
+    EXPECT_LT(p.n2.z(), 0.0);
+    EXPECT_NEAR(p.n1.norm(), 1.0, 1e-12);
+  }
+  std::printf("[ gt ] %zu pixel corrs: max reprojection %.1e px, max |x1 - R21 x2| %.1e, max |n1 - R21 n2| %.1e\n",
+              c.pixel_normal.size(), max_reproj, max_3d, max_normal);
+  EXPECT_LT(max_reproj, 1e-6);
+  EXPECT_LT(max_3d, 1e-6);
+  EXPECT_LT(max_normal, 1e-12);
+  // The orthographic pixel constraint of CONVENTIONS.md (centred on each set's mean).
+  const EulerZXZ e = RotationToEulerZXZ(pr.R21);
+  Vec2 m1 = Vec2::Zero(), m2 = Vec2::Zero();
+  for (const auto& p : c.pixel_normal) m1 += p.uv1, m2 += p.uv2;
+  m1 /= c.pixel_normal.size();
+  m2 /= c.pixel_normal.size();
+  double max_pc = 0;
+  for (const auto& p : c.pixel_normal) {
+    const Vec2 a = p.uv1 - m1, b = p.uv2 - m2;
+    max_pc = std::max(max_pc, std::abs(a.x() * std::cos(e.phi) + a.y() * std::sin(e.phi) -
+                                       b.x() * std::cos(e.theta) - b.y() * std::sin(e.theta)));
+  }
+  EXPECT_LT(max_pc, 1e-6);
+  // Normal maps agree with the correspondences where fully covered (supersampled average).
+  int checked = 0;
+  for (const auto& p : c.pixel_normal) {
+    const int x = int(p.uv1.x()), y = int(p.uv1.y());
+    if (pr.view1.coverage.at(x, y) < 1.0f) continue;
+    const Vec3 n(pr.view1.normal.at(x, y, 0), pr.view1.normal.at(x, y, 1), pr.view1.normal.at(x, y, 2));
+    EXPECT_GT(n.dot(p.n1), 0.95);
+    ++checked;
+  }
+  EXPECT_GT(checked, 300);
+}
+
+TEST(GroundTruth, ReflectionCorrespondencesSeeTheSameWorldDirection) {
+  const PairRender pr = RenderBumpyPair();
+  ASSERT_GT(pr.corrs.reflection.size(), 200u);
+  double max_err = 0;
+  for (const auto& r : pr.corrs.reflection) {
+    max_err = std::max(max_err, (Reflect(r.n1) - pr.R21 * Reflect(r.n2)).norm());
+    EXPECT_LT(r.n1.z(), 0.0);
+    EXPECT_LT(r.n2.z(), 0.0);
+  }
+  std::printf("[ gt ] %zu reflection corrs: max |refl(n1) - R21 refl(n2)| %.1e\n", pr.corrs.reflection.size(), max_err);
+  EXPECT_LT(max_err, 1e-12);
+}
+
+TEST(ReflectanceMapLayouts, DiskMappingsRoundTrip) {
+  Rng rng(3);
+  for (int i = 0; i < 1000; ++i) {
+    const double r = 0.999 * std::sqrt(rng.Uniform()), p = rng.Uniform(0, 2 * kPi);
+    const Vec2 ab(r * std::cos(p), r * std::sin(p));
+    EXPECT_LT((DiskFromReflection(ReflectionFromDisk(ab.x(), ab.y())) - ab).norm(), 1e-9);
+    // A normal at angle alpha from omega_o reflects to radius 2 alpha / pi.
+    const Vec3 n = NormalFromDisk(ab.x(), ab.y());
+    const double alpha = AngleBetween(n, OmegaO());
+    EXPECT_NEAR(DiskFromReflection(Reflect(n)).norm(), 2 * alpha / kPi, 1e-9);
+  }
+}
+
+TEST(ReflectanceMapLayouts, NormalAndReflectionImagesAgree) {
+  ProceduralEnvOptions eo;
+  eo.kind = ProceduralKind::kBlobs;
+  eo.min_stops = eo.max_stops = 8;
+  auto env = MakeProceduralEnvironmentMap(eo);
+  LambertBrdf brdf(Vec3::Constant(0.5));
+  ReflectanceMapOptions o;
+  o.resolution = 64;
+  const ReflectanceMap rm = ReflectanceMap::Compute(*env, brdf, test::RandomRotation(4), o);
+  const Image nimg = rm.ToImage(RmLayout::kNormal, 128), rimg = rm.ToImage(RmLayout::kReflection, 128);
+  // Resample the reflection image at each normal-layout pixel's reflected direction.
+  double max_rel = 0;
+  for (int i = 8; i < 120; i += 4)
+    for (int j = 8; j < 120; j += 4) {
+      const Vec2 ab = DiskOfPixel(i, j, 128);
+      if (ab.norm() > 0.9) continue;
+      const Vec2 q = DiskFromReflection(Reflect(NormalFromDisk(ab.x(), ab.y())));
+      const int jj = std::clamp(int((q.x() + 1) * 64), 0, 127), ii = std::clamp(int((q.y() + 1) * 64), 0, 127);
+      const double a = nimg.at(j, i, 1), b = rimg.at(jj, ii, 1);
+      max_rel = std::max(max_rel, std::abs(a - b) / a);
+    }
+  EXPECT_LT(max_rel, 0.05);  // nearest-pixel resampling of a smooth diffuse map
+}
+
+std::string MakeTempDir(const std::string& tag) {
+  std::string t = ::testing::TempDir() + "/render_test_" + tag + "_XXXXXX";
+  std::vector<char> buf(t.begin(), t.end());
+  buf.push_back('\0');
+  if (!mkdtemp(buf.data())) throw std::runtime_error("mkdtemp failed");
+  return buf.data();
+}
+
+TEST(PairDirectory, WriteThenReadGroundTruth) {
+  Scene s;
+  const PairRender pr = RenderBumpyPair(&s);
+  const std::string dir = MakeTempDir("pair");
+  WritePairDirectory(dir, s, pr);
+  ASSERT_TRUE(PairIsComplete(dir));
+  const GroundTruthPair g = ReadGroundTruthPair(dir);
+  EXPECT_LT((g.R21 - pr.R21).norm(), 1e-12);
+  ASSERT_TRUE(g.corrs.has_value());
+  EXPECT_EQ(g.corrs->pixel_normal.size(), pr.corrs.pixel_normal.size());
+  EXPECT_EQ(g.corrs->reflection.size(), pr.corrs.reflection.size());
+  EXPECT_EQ(g.normal1.width, 96);
+  EXPECT_EQ(g.mask2.height, 96);
+  for (const char* f : {"view1.exr", "view2.png", "depth1.exr", "rm1_normal.exr", "rm2_reflection.exr"})
+    EXPECT_TRUE(std::ifstream(dir + "/" + f).good()) << f;
+  const Image n1 = ReadExr(dir + "/normal1.exr");
+  EXPECT_EQ(n1.data, pr.view1.normal.data);
+}
+
+// ---- Scene specs ------------------------------------------------------------------------------
+
+json GoodSpec() {
+  return json{{"resolution", 32},
+              {"R1", MatrixToJson(Mat3::Identity())},
+              {"euler_zxz_deg", {10, 30, -20}},
+              {"shape", {{"primitive", "ellipsoid"}, {"resolution", 24}}},
+              {"environment", {{"procedural", "sky"}, {"seed", 1}, {"width", 64}}},
+              {"material", {{"type", "conductor"}, {"color", {0.9, 0.8, 0.7}}, {"roughness", 0.2}}},
+              {"options", {{"rm_resolution", 16}, {"rm_brdf_samples", 4}, {"rm_env_samples", 4}}}};
+}
+
+std::string SpecError(const json& spec) {
+  try {
+    SceneFromSpec(spec, SpecContext{});
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(SceneSpec, GoodSpecBuildsAndRenders) {
+  const Scene s = SceneFromSpec(GoodSpec(), SpecContext{});
+  const PairRender pr = RenderPair(s);
+  EXPECT_EQ(pr.view1.radiance.width, 32);
+  EXPECT_LT(RotationErrorDeg(pr.R21, EulerZXZToRotation<double>(DegToRad(10.), DegToRad(30.), DegToRad(-20.))), 1e-9);
+}
+
+TEST(SceneSpec, BadSpecsFailWithClearMessages) {
+  json s = GoodSpec();
+  s["shape"] = {{"mesh", "no/such/mesh.obj"}};
+  EXPECT_NE(SpecError(s).find("unknown mesh path 'no/such/mesh.obj'"), std::string::npos) << SpecError(s);
+
+  const std::string dir = MakeTempDir("spec");
+  std::ofstream(dir + "/broken.hdr") << "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 10 +X 20\nxx";
+  s = GoodSpec();
+  s["environment"] = {{"file", dir + "/broken.hdr"}};
+  EXPECT_NE(SpecError(s).find("unreadable environment map"), std::string::npos) << SpecError(s);
+
+  s = GoodSpec();
+  s["R1"] = {{1, 0, 0}, {0, 1, 0}, {0, 0.5, 1}};
+  EXPECT_NE(SpecError(s).find("R1 is not a rotation matrix"), std::string::npos) << SpecError(s);
+  s["R1"] = {{1, 0, 0}, {0, 1, 0}, {0, 0, -1}};  // det -1
+  EXPECT_NE(SpecError(s).find("not a rotation"), std::string::npos) << SpecError(s);
+
+  s = GoodSpec();
+  s["resolution"] = 0;
+  EXPECT_NE(SpecError(s).find("resolution must be"), std::string::npos) << SpecError(s);
+
+  s = GoodSpec();
+  s["material"]["type"] = "velvet";
+  EXPECT_NE(SpecError(s).find("unknown material.type"), std::string::npos);
+  s = GoodSpec();
+  s.erase("R1");
+  EXPECT_NE(SpecError(s).find("missing R1"), std::string::npos);
+}
+
+TEST(SceneSpec, ReadsRealAssetsFromDebianPackages) {
+  const std::string hdr = "/usr/share/blender/datafiles/studiolights/world/forest.exr";
+  const std::string obj = "/usr/share/glmark2/models/bunny.obj";
+  if (!std::ifstream(hdr) || !std::ifstream(obj)) GTEST_SKIP() << "blender-data / glmark2-data not installed";
+  json s = GoodSpec();
+  s["shape"] = {{"mesh", obj}};
+  s["environment"] = {{"file", hdr}, {"rotation_z_rad", 0.5}};
+  const Scene sc = SceneFromSpec(s, SpecContext{});
+  EXPECT_NEAR(sc.mesh->MaxRadius(), 1.0, 1e-5);
+  EXPECT_GT(sc.env->DynamicRangeStops(), 5.0);
+  const PairRender pr = RenderPair(sc);
+  EXPECT_GT(pr.corrs.pixel_normal.size(), 50u);
+}
+
+// ---- Neural BRDFs (need ../shared) --------------------------------------------------------
+
+TEST(NeuralBrdf, AlbedoNeverExceedsOneAfterClamp) {
+  if (!test::SharedAssetsPresent()) GTEST_SKIP() << "/work/shared/assets not present";
+  std::vector<std::string> files;
+  for (const char* sub : {"merl_nbrdf", "rgl_nbrdf", "nielsen_nbrdf"}) {
+    const std::string d = std::string("/work/shared/assets/brdf/") + sub;
+    if (DIR* dir = opendir(d.c_str())) {
+      while (dirent* e = readdir(dir)) {
+        const std::string n = e->d_name;
+        if (n.size() > 4 && n.substr(n.size() - 4) == ".f32") files.push_back(d + "/" + n);
+      }
+      closedir(dir);
+    }
+  }
+  ASSERT_GT(files.size(), 100u);
+  std::vector<double> raw(files.size()), clamped(files.size());
+  tbb::parallel_for(size_t(0), files.size(), [&](size_t i) {
+    const NeuralBrdf b(files[i]);
+    raw[i] = b.max_raw_albedo();
+    double m = 0;
+    for (double t : {10.0, 40.0, 70.0}) {
+      const Vec3 wo(std::sin(DegToRad(t)), 0, std::cos(DegToRad(t)));
+      m = std::max(m, DirectionalAlbedo(b, wo, 4096, 99).maxCoeff());
+    }
+    clamped[i] = m;
+  });
+  int over = 0;
+  double worst = 0;
+  for (size_t i = 0; i < files.size(); ++i) {
+    if (raw[i] > 1.0) ++over;
+    worst = std::max(worst, clamped[i]);
+  }
+  std::printf("[ neural ] %zu BRDFs, %d with raw max albedo > 1 (clamped), max albedo after clamp %.3f\n",
+              files.size(), over, worst);
+  EXPECT_LE(worst, 1.05);  // independent re-estimate (different samples) of a clamped value of 1
+}
+
+TEST(NeuralBrdf, ChromeMatchesFormatReference) {
+  const std::string p = "/work/shared/assets/brdf/merl_nbrdf/chrome.f32";
+  if (!std::ifstream(p)) GTEST_SKIP() << p << " not present";
+  const NeuralBrdf b(p, false);
+  const double peak = b.EvalRusinkiewicz(0.0, DegToRad(30.0), DegToRad(90.0)).mean();
+  const double off = b.EvalRusinkiewicz(DegToRad(10.0), DegToRad(30.0), DegToRad(90.0)).mean();
+  std::printf("[ neural ] chrome theta_h=0: %.1f, theta_h=10deg: %.3f\n", peak, off);
+  EXPECT_GT(peak, 300.0);
+  EXPECT_LT(peak, 1300.0);
+  EXPECT_LT(off, peak / 10);
+}
+
+TEST(NeuralBrdf, BadFileThrows) {
+  EXPECT_THROW(NeuralBrdf("/nonexistent.f32"), std::runtime_error);
+  const std::string dir = MakeTempDir("nbrdf");
+  std::ofstream(dir + "/short.f32") << "abc";
+  EXPECT_THROW(NeuralBrdf(dir + "/short.f32"), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace reflpose

@@ -1,0 +1,56 @@
+// Options of the two-step solver. Plain structs: a default and a unit on every field,
+// Check() for validation (DESIGN.md, "Style").
+#pragma once
+
+#include <string>
+
+#include "reflpose/solver/ransac.h"
+
+namespace reflpose {
+
+struct Step1Options {
+  RansacOptions ransac;                // hypotheses, early stopping and the seed
+  int sample_size = 4;                 // pixel + 3D correspondences per sample (paper: M1 = 4)
+  double pixel_threshold_px = 5.0;     // T_I of g1 [px]
+  double normal_threshold_deg = 20.0;  // T_N of g1 [deg]
+  double pixel_weight = 0.1;           // pixel residual scale in f1 [1/px] (REFERENCE: /10)
+  double loss_scale = 0.1;             // soft-L1 scale of the robust refit [residual units]
+  int refine_rounds = 2;               // refit on inliers, rescore, repeat
+  int refine_max_iterations = 50;      // Ceres iterations per refit
+  double gauge_eta_deg = 45.0;         // eta held fixed while fitting G21 [deg], in (0, 180)
+  int min_inliers = 4;                 // fewer hard inliers = failure
+  std::string Check() const;           // empty when valid, else what is wrong
+};
+
+struct Step2Options {
+  double reflection_threshold_deg = 10.0;  // T_R of g2 [deg]
+  double coarse_step_deg = 1.0;            // eta grid over [0, 360) [deg]
+  int num_candidates = 3;                  // coarse local maxima refined further
+  double fine_step_deg = 0.01;             // finest local grid step (levels of /10) [deg]
+  double polish_half_width_deg = 0.05;     // final golden-section bracket [deg]
+  double polish_tolerance_deg = 1e-7;      // final golden-section tolerance [deg]
+  double sreg_exponent = 0.1;              // g2 = s_reg^e * mean(...) (REFERENCE-NOTES)
+  double max_recompose_sq_error = 1e-3;    // decomposition check ||.||_F^2
+  int min_inliers = 1;                     // fewer hard inliers = eta not resolved
+  std::string Check() const;
+};
+
+struct JointRefineOptions {
+  bool enabled = true;             // refine all 9 parameters on both inlier sets at the end
+  double loss_scale = 0.1;         // soft-L1 scale [residual units]
+  int max_iterations = 100;        // Ceres iterations
+  double reflection_weight = 1.0;  // weight of the reflection term relative to the 3D term
+  std::string Check() const;
+};
+
+struct SolverOptions {
+  Step1Options step1;
+  Step2Options step2;
+  JointRefineOptions joint;
+  double principal_u = 0.0;      // c_u shared by both views, for translation [px]
+  double principal_v = 0.0;      // c_v shared by both views [px]
+  double pixels_per_unit = 1.0;  // orthographic scale s [px per world unit]
+  std::string Check() const;
+};
+
+}  // namespace reflpose

@@ -1,0 +1,110 @@
+// One RANSAC template over a small estimator contract (DESIGN.md, "Style"):
+//   struct Estimator {
+//     using Model = ...;
+//     int SampleSize() const;  // points per minimal sample
+//     int NumData() const;
+//     // Appends zero or more candidate models for the sample (minimal solver).
+//     void Estimate(const std::vector<int>& sample, std::vector<Model>* models) const;
+//     // Soft score (higher is better) and the hard inlier mask of a model.
+//     double Score(const Model& m, std::vector<char>* inliers) const;
+//   };
+// Never throws; returns the best model, its score and inliers, and the iteration count.
+// Stops early when the hard-inlier ratio makes further sampling pointless (the standard
+// confidence bound), never before min_iterations.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <random>
+#include <vector>
+
+namespace reflpose {
+
+struct RansacOptions {
+  int max_iterations = 1000;  // hypotheses at most (REFERENCE-NOTES: 1000)
+  int min_iterations = 50;    // hypotheses at least, before early stopping
+  double confidence = 0.9999;  // probability of drawing one all-inlier sample
+  uint64_t seed = 0;          // RNG seed for sampling
+  bool Check() const {
+    return max_iterations >= 1 && min_iterations >= 0 && min_iterations <= max_iterations &&
+           confidence > 0.0 && confidence < 1.0;
+  }
+};
+
+template <typename Model>
+struct RansacResult {
+  std::optional<Model> model;  // best model, if any hypothesis was produced
+  double score = 0.0;          // its soft score
+  std::vector<char> inliers;   // its hard inlier mask
+  int num_inliers = 0;         // count of the mask
+  int iterations = 0;          // samples drawn
+  int num_models = 0;          // hypotheses scored
+};
+
+// Number of iterations needed to draw one all-inlier sample with the given confidence.
+inline int RansacRequiredIterations(double inlier_ratio, int sample_size, double confidence,
+                                    int max_iterations) {
+  if (inlier_ratio <= 0.0) return max_iterations;
+  const double p_good = std::pow(inlier_ratio, sample_size);
+  if (p_good >= 1.0) return 1;
+  const double n = std::log(1.0 - confidence) / std::log(1.0 - p_good);
+  if (!std::isfinite(n) || n > max_iterations) return max_iterations;
+  return std::max(1, static_cast<int>(std::ceil(n)));
+}
+
+// Draws k distinct indices from [0, n) (partial Fisher-Yates on a reusable buffer).
+inline void RandomSample(int n, int k, std::mt19937_64* rng, std::vector<int>* pool,
+                         std::vector<int>* sample) {
+  if (static_cast<int>(pool->size()) != n) {
+    pool->resize(n);
+    for (int i = 0; i < n; ++i) (*pool)[i] = i;
+  }
+  sample->resize(k);
+  for (int i = 0; i < k; ++i) {
+    std::uniform_int_distribution<int> d(i, n - 1);
+    const int j = d(*rng);
+    std::swap((*pool)[i], (*pool)[j]);
+    (*sample)[i] = (*pool)[i];
+  }
+}
+
+template <typename Estimator>
+RansacResult<typename Estimator::Model> Ransac(const Estimator& est,
+                                               const RansacOptions& opt) {
+  using Model = typename Estimator::Model;
+  RansacResult<Model> res;
+  const int n = est.NumData();
+  const int k = est.SampleSize();
+  if (k < 1 || n < k || !opt.Check()) return res;
+  std::mt19937_64 rng(opt.seed);
+  std::vector<int> pool, sample;
+  std::vector<Model> models;
+  std::vector<char> inliers;
+  // With exactly one possible sample, one draw is enough.
+  int needed = n == k ? 1 : opt.max_iterations;
+  const int min_iterations = n == k ? 1 : opt.min_iterations;
+  for (int it = 0; it < opt.max_iterations; ++it) {
+    if (it >= min_iterations && it >= needed) break;
+    res.iterations = it + 1;
+    RandomSample(n, k, &rng, &pool, &sample);
+    models.clear();
+    est.Estimate(sample, &models);
+    for (const Model& m : models) {
+      ++res.num_models;
+      const double s = est.Score(m, &inliers);
+      if (!res.model || s > res.score) {
+        res.model = m;
+        res.score = s;
+        res.inliers = inliers;
+        res.num_inliers = static_cast<int>(std::count(inliers.begin(), inliers.end(), 1));
+        if (n > k) needed = RansacRequiredIterations(static_cast<double>(res.num_inliers) / n, k,
+                                          opt.confidence, opt.max_iterations);
+      }
+    }
+  }
+  return res;
+}
+
+}  // namespace reflpose

@@ -1,0 +1,177 @@
+#include "reflpose/solver/step1.h"
+
+#include <ceres/ceres.h>
+
+#include "reflpose/solver/ceres_util.h"
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+
+#include "reflpose/core/gbr.h"
+#include "reflpose/core/rotation.h"
+#include "reflpose/solver/decomposition.h"
+#include "reflpose/solver/ransac.h"
+
+namespace reflpose {
+namespace {
+
+double NowS() {
+  using C = std::chrono::steady_clock;
+  return std::chrono::duration<double>(C::now().time_since_epoch()).count();
+}
+
+class Step1Estimator {
+ public:
+  using Model = Step1Model;
+  Step1Estimator(const Correspondences& c, const Step1Options& o) : c_(c), o_(o) {}
+  int NumData() const { return static_cast<int>(c_.pixel_normal.size()); }
+  int SampleSize() const { return o_.sample_size; }
+  void Estimate(const std::vector<int>& sample, std::vector<Model>* models) const {
+    EstimateStep1Models(c_, sample, models);
+  }
+  double Score(const Model& m, std::vector<char>* inliers) const {
+    return ScoreStep1(c_, m, o_.pixel_threshold_px, DegToRad(o_.normal_threshold_deg), inliers);
+  }
+
+ private:
+  const Correspondences& c_;
+  const Step1Options& o_;
+};
+
+}  // namespace
+
+void EstimateStep1Models(const Correspondences& corrs, const std::vector<int>& sample,
+                         std::vector<Step1Model>* models) {
+  std::vector<Vec2> uv1, uv2;
+  std::vector<Vec3> n1, n2;
+  for (int i : sample) {
+    const PixelNormalCorr& c = corrs.pixel_normal[i];
+    uv1.push_back(c.uv1);
+    uv2.push_back(c.uv2);
+    n1.push_back(c.n1);
+    n2.push_back(c.n2);
+  }
+  const std::optional<PhiTheta> seed = SeedPhiThetaFromPixels(uv1, uv2);
+  auto add = [&](std::optional<Mat3> G) {
+    if (!G) return;
+    Step1Model m;
+    m.G21 = *G;
+    if (!NormalizeG21(&m.G21, &m.angles)) return;
+    double off = 0.0;
+    for (size_t k = 0; k < uv1.size(); ++k) {
+      off += PixelResidual(uv1[k], uv2[k], m.angles.phi, m.angles.theta, 0.0);
+    }
+    m.offset = off / static_cast<double>(uv1.size());
+    models->push_back(m);
+  };
+  add(EstimateG21Linear(n1, n2));
+  if (seed) add(EstimateG21Linear(n1, n2, seed));
+}
+
+bool Step1ModelToParams(const Step1Model& m, double gauge_eta, double* x) {
+  const std::optional<Decomposition> d =
+      DecomposeG21(m.G21, m.angles.phi, gauge_eta, m.angles.theta, 1e6);
+  if (!d) return false;
+  x[kPhi] = m.angles.phi;
+  x[kTheta] = m.angles.theta;
+  x[kOffset] = m.offset;
+  x[kMu1] = d->g1.mu;
+  x[kNu1] = d->g1.nu;
+  x[kRho1] = LambdaToRho(d->g1.lambda);
+  x[kMu2] = d->g2.mu;
+  x[kNu2] = d->g2.nu;
+  x[kRho2] = LambdaToRho(d->g2.lambda);
+  x[kEta] = gauge_eta;
+  return true;
+}
+
+bool ParamsToStep1Model(const double* x, Step1Model* m) {
+  const ModelMatrices<double> mm = MakeModelMatrices(x);
+  Step1Model out;
+  out.G21 = mm.G1iT * mm.R21 * mm.G2T;
+  if (!NormalizeG21(&out.G21, &out.angles)) return false;
+  // NormalizeG21 may return (phi + pi, theta + pi) (eta < 0 branch); the offset flips sign.
+  const double dphi = WrapAngle(out.angles.phi - x[kPhi]);
+  out.offset = std::abs(dphi) < kPi / 2 ? x[kOffset] : -x[kOffset];
+  *m = out;
+  return true;
+}
+
+bool RefineStep1(const Correspondences& corrs, const std::vector<char>& mask,
+                 const Step1Options& opt, Step1Model* m) {
+  double x[kNumParams];
+  if (!Step1ModelToParams(*m, DegToRad(opt.gauge_eta_deg), x)) return false;
+  ceres::Problem::Options popt;
+  popt.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(popt);
+  ceres::SoftLOneLoss loss(opt.loss_scale);
+  double wsum = 0.0;
+  for (size_t i = 0; i < corrs.pixel_normal.size(); ++i) {
+    if (mask[i]) wsum += corrs.pixel_normal_weight.empty() ? 1.0 : corrs.pixel_normal_weight[i];
+  }
+  if (!(wsum > 0.0)) return false;
+  int blocks = 0;
+  for (size_t i = 0; i < corrs.pixel_normal.size(); ++i) {
+    if (!mask[i]) continue;
+    const double w = (corrs.pixel_normal_weight.empty() ? 1.0 : corrs.pixel_normal_weight[i]);
+    if (!(w > 0.0)) continue;
+    auto* cost = new ceres::AutoDiffCostFunction<PixelNormalResidual, 7, kNumParams>(
+        new PixelNormalResidual(corrs.pixel_normal[i], w / wsum, opt.pixel_weight));
+    problem.AddResidualBlock(cost, &loss, x);
+    ++blocks;
+  }
+  if (blocks < 4) return false;
+  problem.SetManifold(x, new ceres::SubsetManifold(kNumParams, {kEta}));
+  if (!SolveSmallProblem(&problem, x, kNumParams, opt.refine_max_iterations, 1e-12)) return false;
+  return ParamsToStep1Model(x, m);
+}
+
+Step1Result RunStep1(const Correspondences& corrs, const Step1Options& opt) {
+  const double t0 = NowS();
+  Step1Result res;
+  const int n = static_cast<int>(corrs.pixel_normal.size());
+  if (n < opt.sample_size) {
+    res.message = "need at least " + std::to_string(opt.sample_size) +
+                  " pixel_normal correspondences, got " + std::to_string(n);
+    res.time_s = NowS() - t0;
+    return res;
+  }
+  const Step1Estimator est(corrs, opt);
+  const RansacResult<Step1Model> r = Ransac(est, opt.ransac);
+  res.iterations = r.iterations;
+  res.num_models = r.num_models;
+  if (!r.model) {
+    res.message = "no valid G21 hypothesis (degenerate correspondences)";
+    res.time_s = NowS() - t0;
+    return res;
+  }
+  res.ransac_score = r.score;
+  Step1Model best = *r.model;
+  double best_score = r.score;
+  std::vector<char> best_inliers = r.inliers;
+  for (int round = 0; round < opt.refine_rounds; ++round) {
+    if (std::count(best_inliers.begin(), best_inliers.end(), 1) < 4) break;
+    Step1Model m = best;
+    if (!RefineStep1(corrs, best_inliers, opt, &m)) break;
+    std::vector<char> inl;
+    const double s = est.Score(m, &inl);
+    if (s < best_score) break;  // the refit must not make the consensus worse
+    best = m;
+    best_score = s;
+    best_inliers = inl;
+  }
+  res.model = best;
+  res.score = best_score;
+  res.inliers = best_inliers;
+  res.num_inliers = static_cast<int>(std::count(best_inliers.begin(), best_inliers.end(), 1));
+  res.ok = res.num_inliers >= opt.min_inliers;
+  if (!res.ok) {
+    res.message = "only " + std::to_string(res.num_inliers) + " step-1 inliers (need " +
+                  std::to_string(opt.min_inliers) + ")";
+  }
+  res.time_s = NowS() - t0;
+  return res;
+}
+
+}  // namespace reflpose
