@@ -26,6 +26,7 @@ find_package(OpenEXR 3 REQUIRED)  # io/image_io (render module)
 find_package(embree 3 REQUIRED)   # render
 find_package(assimp REQUIRED)     # render
 find_package(TBB REQUIRED)        # render
+find_package(Torch REQUIRED)      # nn (LibTorch, CPU)
 
 if(REFLPOSE_BUILD_TESTS)
   enable_testing()
@@ -41,6 +42,9 @@ add_subdirectory(src/reflpose/io)
 if(REFLPOSE_WITH_RENDER AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/reflpose/render/CMakeLists.txt)
   add_subdirectory(src/reflpose/render)
 endif()
+add_subdirectory(src/reflpose/rmap)
+add_subdirectory(src/reflpose/match)
+add_subdirectory(src/reflpose/nn)
 add_subdirectory(src/reflpose/pipeline)
 add_subdirectory(apps/reflpose)
 if(REFLPOSE_BUILD_BENCH)

@@ -10,6 +10,8 @@ PACKAGES=(
   # core, solver, io, CLI
   libeigen3-dev libceres-dev nlohmann-json3-dev libcli11-dev
   libopencv-dev
+  # networks (LibTorch, CPU)
+  libtorch-dev
   # render
   libembree-dev libassimp-dev libopenexr-dev libtbb-dev
   # tests and benchmarks

@@ -1,4 +1,4 @@
-add_executable(reflpose main.cc solve_command.cc synth_command.cc bench_command.cc demo_command.cc compare_command.cc
+add_executable(reflpose main.cc solve_command.cc synth_command.cc bench_command.cc demo_command.cc compare_command.cc train_command.cc
   render_command.cc dataset_command.cc)
 target_compile_definitions(reflpose PRIVATE REFLPOSE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(reflpose PRIVATE reflpose_io reflpose_solver reflpose_pipeline reflpose_render CLI11::CLI11 reflpose_warnings)

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   reflpose::cli::RegisterBenchCommand(app);
   reflpose::cli::RegisterDemoCommand(app);
   reflpose::cli::RegisterCompareCommand(app);
+  reflpose::cli::RegisterTrainCommand(app);
   reflpose::cli::RegisterRenderCommand(app);
   reflpose::cli::RegisterDatasetCommand(app);
   try {

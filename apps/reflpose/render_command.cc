@@ -22,7 +22,7 @@ using nlohmann::json;
 
 struct RenderArgs {
   std::string spec, from_blender, out, assets, compare, shading;
-  bool force = false, quiet = false;
+  bool force = false, quiet = false, interreflection = false;
   int rm_res = 0, rm_samples = 0, supersampling = 0;
 };
 
@@ -108,6 +108,7 @@ void RunRender(const RenderArgs& a) {
   if (a.rm_samples > 0) opt["rm_brdf_samples"] = opt["rm_env_samples"] = a.rm_samples;
   if (a.supersampling > 0) opt["supersampling"] = a.supersampling;
   if (!a.shading.empty()) opt["shading"] = a.shading;
+  if (a.interreflection) opt["interreflection"] = true;
   const Scene scene = SceneFromSpec(spec, ctx);  // validates everything before touching --out
   PrepareOutputDir(a.out, a.force);
   const PairRender pr = RenderPair(scene);
@@ -134,6 +135,8 @@ void RegisterRenderCommand(CLI::App& app) {
   sub->add_option("--rm-res", a->rm_res, "override options.rm_resolution")->check(CLI::PositiveNumber);
   sub->add_option("--rm-samples", a->rm_samples, "override RM samples per strategy")->check(CLI::PositiveNumber);
   sub->add_option("--supersampling", a->supersampling, "override samples per pixel per axis")->check(CLI::PositiveNumber);
+  sub->add_flag("--interreflection", a->interreflection,
+                "one-bounce interreflection via secondary rays (sets options.interreflection)");
   sub->add_flag("--force", a->force, "write into a non-empty --out");
   sub->add_flag("--quiet", a->quiet, "print nothing on success");
   sub->callback([a]() { RunRender(*a); });

@@ -38,6 +38,9 @@ class Brdf {
   // the better estimator: MIS with environment samples would drop the lobe's long tail
   // samples (weight ~0) without an environment sample to cover them, i.e. high variance.
   virtual bool SharpGlossy() const { return false; }
+  // GGX alpha of the narrowest glossy lobe (its angular bandwidth), or 0 if unknown
+  // (then the reflectance map keeps its nominal grid). Lambert: no glossy part, 0.
+  virtual double LobeAlpha() const { return 0.0; }
 };
 
 // Directional albedo a(w_o) = int f(w_i, w_o) cos(theta_i) dw_i by importance sampling
@@ -99,6 +102,7 @@ class ConductorBrdf : public Brdf {
   double PdfGlossy(const Vec3& wo, const Vec3& wi) const override;
   std::string Key() const override;
   bool SharpGlossy() const override { return ggx_.alpha < 0.01; }
+  double LobeAlpha() const override { return ggx_.alpha; }
   Vec3 Fresnel(double cos_theta) const;
 
  private:
@@ -130,6 +134,7 @@ class DielectricBrdf : public Brdf {
   double PdfGlossy(const Vec3& wo, const Vec3& wi) const override;
   std::string Key() const override;
   bool SharpGlossy() const override { return coat_.alpha < 0.01 && (o_.clearcoat <= 0 || clear_.alpha < 0.01); }
+  double LobeAlpha() const override { return o_.clearcoat > 0 ? std::min(coat_.alpha, clear_.alpha) : coat_.alpha; }
 
  private:
   DielectricOptions o_;

@@ -167,6 +167,56 @@ TEST(PairDirectory, WriteThenReadGroundTruth) {
     EXPECT_TRUE(std::ifstream(dir + "/" + f).good()) << f;
   const Image n1 = ReadExr(dir + "/normal1.exr");
   EXPECT_EQ(n1.data, pr.view1.normal.data);
+  // Everything the feature-network training needs comes back from ReadGroundTruthPair.
+  EXPECT_EQ(g.view1.data, pr.view1.radiance.data);
+  ASSERT_EQ(g.depth1.channels, 1);
+  EXPECT_EQ(g.depth1.data, pr.view1.depth.data);
+  EXPECT_EQ(g.depth2.data, pr.view2.depth.data);
+  EXPECT_EQ(g.rm1_reflection.width, 128);
+  EXPECT_EQ(g.rm2_reflection.width, 128);
+  EXPECT_EQ(g.rm1_normal.width, 128);
+  EXPECT_EQ(g.dense12.data, pr.corrs.dense12.data);
+  EXPECT_EQ(g.dense21.data, pr.corrs.dense21.data);
+  // Dense maps: every listed pixel correspondence is in dense12 (float precision); the
+  // dense maps hold at least as many valid pixels; 1->2->1 returns to the pixel centre.
+  int valid12 = 0, roundtrip = 0;
+  double max_rt = 0.0;
+  for (int y = 0; y < 96; ++y)
+    for (int x = 0; x < 96; ++x) {
+      if (g.dense12.at(x, y, 2) != 1.0f) continue;
+      ++valid12;
+      // Object pixels only: the correspondence needs coverage in both views.
+      EXPECT_GT(g.mask1.at(x, y), 0.5f);
+      const int x2 = int(g.dense12.at(x, y, 0)), y2 = int(g.dense12.at(x, y, 1));
+      if (g.dense21.at(x2, y2, 2) != 1.0f) continue;
+      // Going back from the nearest view-2 pixel centre lands within ~1 px of (x, y).
+      max_rt = std::max(max_rt, std::hypot(g.dense21.at(x2, y2, 0) - (x + 0.5), g.dense21.at(x2, y2, 1) - (y + 0.5)));
+      ++roundtrip;
+    }
+  EXPECT_GE(valid12, int(pr.corrs.pixel_normal.size()));
+  EXPECT_GT(roundtrip, valid12 * 9 / 10);
+  EXPECT_LT(max_rt, 3.0);
+  for (const PixelNormalCorr& c : g.corrs->pixel_normal) {
+    const int x = int(c.uv1.x()), y = int(c.uv1.y());
+    ASSERT_EQ(g.dense12.at(x, y, 2), 1.0f);
+    EXPECT_NEAR(g.dense12.at(x, y, 0), c.uv2.x(), 1e-4);
+    EXPECT_NEAR(g.dense12.at(x, y, 1), c.uv2.y(), 1e-4);
+  }
+  // rm_corr12: positions in rm2_reflection that see the same world direction.
+  ASSERT_EQ(g.rm_corr12.width, 128);
+  double max_dir = 0.0;
+  int inside = 0;
+  for (int i = 0; i < 128; ++i)
+    for (int j = 0; j < 128; ++j) {
+      if (g.rm_corr12.at(j, i, 2) != 1.0f) continue;
+      ++inside;
+      const Vec2 ab1 = DiskOfPixel(i, j, 128);
+      const Vec2 ab2(2.0 * g.rm_corr12.at(j, i, 0) / 128 - 1.0, 2.0 * g.rm_corr12.at(j, i, 1) / 128 - 1.0);
+      const Vec3 l1 = ReflectionFromDisk(ab1.x(), ab1.y()), l2 = ReflectionFromDisk(ab2.x(), ab2.y());
+      max_dir = std::max(max_dir, (l1 - pr.R21 * l2).norm());
+    }
+  EXPECT_GT(inside, 12000);  // pi 64^2 ~ 12868 texels inside the disk
+  EXPECT_LT(max_dir, 1e-4);
 }
 
 // ---- Scene specs ------------------------------------------------------------------------------

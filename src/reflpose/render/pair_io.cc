@@ -52,6 +52,10 @@ void WritePairDirectory(const std::string& dir, const Scene& scene, const PairRe
       WriteExr(dir + "/rm" + s + "_reflection.exr", v.rm->ToImage(RmLayout::kReflection, o.rm_image_size));
     }
   }
+  // Dense correspondences: always float (half would quantise positions to ~0.06 px).
+  if (!pr.corrs.dense12.empty()) WriteExr(dir + "/corr12.exr", pr.corrs.dense12);
+  if (!pr.corrs.dense21.empty()) WriteExr(dir + "/corr21.exr", pr.corrs.dense21);
+  WriteExr(dir + "/rm_corr12.exr", ReflectionLayoutCorrespondenceMap(pr.R21, o.rm_image_size));
   json c;
   c["pixel_normal"] = json::array();
   for (const PixelNormalCorr& p : pr.corrs.pixel_normal)
@@ -86,6 +90,10 @@ void WritePairDirectory(const std::string& dir, const Scene& scene, const PairRe
   gt["triangles"] = scene.mesh->triangles.size();
   gt["correspondence_counts"] = {{"pixel_normal", pr.corrs.pixel_normal.size()},
                                  {"reflection", pr.corrs.reflection.size()}};
+  gt["rm_image_size"] = o.rm_image_size;
+  gt["files"] = {"view{1,2}.exr/.png", "mask{1,2}.png", "normal{1,2}.exr", "depth{1,2}.exr",
+                 "rm{1,2}_{normal,reflection}.exr", "corr12.exr", "corr21.exr", "rm_corr12.exr",
+                 "pair.corrs.json", "scene.json", "gt.json"};
   try {
     gt["scene"] = json::parse(scene.description_json);
   } catch (...) {
@@ -113,8 +121,29 @@ GroundTruthPair ReadGroundTruthPair(const std::string& dir) {
     throw std::runtime_error("ground truth '" + path + "': R21 != R1 R2^T");
   if (g.gt.contains("pixels_per_unit")) g.pixels_per_unit = g.gt["pixels_per_unit"].get<double>();
   else if (g.gt.contains("pixels_per_world_unit")) g.pixels_per_unit = g.gt["pixels_per_world_unit"].get<double>();
-  if (Exists(dir + "/normal1.exr")) g.normal1 = ReadExr(dir + "/normal1.exr");
-  if (Exists(dir + "/normal2.exr")) g.normal2 = ReadExr(dir + "/normal2.exr");
+  auto exr = [&](const char* name, Image* out, bool grey = false) {
+    const std::string p = dir + "/" + name;
+    if (!Exists(p)) return;
+    *out = ReadExr(p);
+    if (grey && out->channels > 1) {  // Y files come back replicated to RGB
+      Image g1(out->width, out->height, 1);
+      for (size_t i = 0; i < g1.data.size(); ++i) g1.data[i] = out->data[i * out->channels];
+      *out = std::move(g1);
+    }
+  };
+  exr("view1.exr", &g.view1);
+  exr("view2.exr", &g.view2);
+  exr("normal1.exr", &g.normal1);
+  exr("normal2.exr", &g.normal2);
+  exr("depth1.exr", &g.depth1, true);
+  exr("depth2.exr", &g.depth2, true);
+  exr("rm1_reflection.exr", &g.rm1_reflection);
+  exr("rm2_reflection.exr", &g.rm2_reflection);
+  exr("rm1_normal.exr", &g.rm1_normal);
+  exr("rm2_normal.exr", &g.rm2_normal);
+  exr("corr12.exr", &g.dense12);
+  exr("corr21.exr", &g.dense21);
+  exr("rm_corr12.exr", &g.rm_corr12);
   if (Exists(dir + "/mask1.png")) g.mask1 = ReadMask(dir + "/mask1.png");
   if (Exists(dir + "/mask2.png")) g.mask2 = ReadMask(dir + "/mask2.png");
   const std::string cp = dir + "/pair.corrs.json";

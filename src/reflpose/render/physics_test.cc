@@ -134,7 +134,8 @@ Vec3 BruteForce(const EnvironmentMap& env, const Brdf& brdf, const Mat3& R, cons
   return sum;
 }
 
-void CheckRmAgainstBruteForce(const Brdf& brdf, const char* name, double tol_p95, double tol_max, int samples = 64) {
+void CheckRmAgainstBruteForce(const Brdf& brdf, const char* name, double tol_p95, double tol_max, int samples = 64,
+                              int resolution = 128) {
   ProceduralEnvOptions eo;
   eo.kind = ProceduralKind::kMixed;
   eo.width = 256;
@@ -143,10 +144,12 @@ void CheckRmAgainstBruteForce(const Brdf& brdf, const char* name, double tol_p95
   auto env = MakeProceduralEnvironmentMap(eo, RandomRotation(11));
   const Mat3 R = RandomRotation(12);
   ReflectanceMapOptions o;
-  o.resolution = 128;
+  o.resolution = resolution;
   o.brdf_samples = samples;
   o.env_samples = samples;
   const ReflectanceMap rm = ReflectanceMap::Compute(*env, brdf, R, o);
+  const ReflectanceMapOptions eff = EffectiveRmOptions(brdf, o);
+  std::printf("[ rm grid %d, %d+%d ]\n", eff.resolution, eff.brdf_samples, eff.env_samples);
   Rng rng(13);
   std::vector<double> errs;
   for (int i = 0; i < 60; ++i) {
@@ -169,6 +172,17 @@ TEST(Physics, RmLookupMatchesBruteForceRoughConductor) {
   // Noise-limited: 64+64 samples give p95 ~3% here, 256+256 ~0.5%. (Sharper lobes are
   // covered by the mirror test: the texel-sum reference is too coarse for them.)
   CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.4), "conductor r=0.4", 0.02, 0.02, 256);
+}
+
+TEST(Physics, TmpProduction) {
+  CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.4), "P conductor r=0.4", 1, 1, 32, 96);
+  DielectricOptions d;
+  d.color = Vec3(0.6, 0.1, 0.1);
+  d.roughness = 0.3;
+  CheckRmAgainstBruteForce(DielectricBrdf(d), "P dielectric r=0.3", 1, 1, 32, 96);
+  CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.2), "P conductor r=0.2", 1, 1, 32, 96);
+  CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.6), "P conductor r=0.6", 1, 1, 32, 96);
+  CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.2), "conductor r=0.2 256", 1, 1, 256, 128);
 }
 
 TEST(Physics, RmLookupMatchesBruteForceDielectric) {

@@ -13,32 +13,34 @@
 
 namespace reflpose {
 
-Vec3 NormalFromDisk(double a, double b) {
-  return Vec3(a, b, -std::sqrt(std::max(0.0, 1.0 - a * a - b * b)));
-}
-
-Vec3 ReflectionFromDisk(double a, double b) {
-  const double r = std::hypot(a, b);
-  if (r < 1e-12) return Vec3(0, 0, -1);
-  const double s = std::sin(kPi * r) / r;
-  return Vec3(s * a, s * b, -std::cos(kPi * r));
-}
-
-Vec2 DiskFromReflection(const Vec3& l) {
-  const double r = std::acos(std::clamp(-l.z(), -1.0, 1.0)) / kPi;  // angle from omega_o / pi
-  const double h = std::hypot(l.x(), l.y());
-  if (h < 1e-15) return Vec2(r > 0.5 ? r : 0.0, 0.0);
-  return Vec2(r * l.x() / h, r * l.y() / h);
-}
-
 void ReflectanceMapOptions::Check() const {
   if (resolution < 8 || resolution > 4096)
     throw std::runtime_error("reflectance-map resolution must be in [8, 4096], got " + std::to_string(resolution));
   if (brdf_samples < 0 || env_samples < 0 || brdf_samples + env_samples == 0)
     throw std::runtime_error("reflectance-map sample counts must be >= 0 and not both 0");
+  if (min_resolution < 8 || !(texels_per_alpha > 0) || !(max_sample_factor >= 1))
+    throw std::runtime_error("reflectance-map adaptive settings: min_resolution >= 8, texels_per_alpha > 0, "
+                             "max_sample_factor >= 1");
+}
+
+ReflectanceMapOptions EffectiveRmOptions(const Brdf& brdf, const ReflectanceMapOptions& o) {
+  ReflectanceMapOptions e = o;
+  const double a = brdf.HasGlossy() ? brdf.LobeAlpha() : 0.0;
+  if (!o.adaptive || !(a > 0)) return e;
+  const int s = std::min(o.resolution, std::max(std::min(o.min_resolution, o.resolution),
+                                                int(std::ceil(o.texels_per_alpha / a))));
+  if (s >= o.resolution) return e;
+  const double factor = std::min(o.max_sample_factor, double(o.resolution) * o.resolution / (double(s) * s));
+  e.resolution = s;
+  e.brdf_samples = int(std::lround(o.brdf_samples * factor));
+  e.env_samples = int(std::lround(o.env_samples * factor));
+  return e;
 }
 
 namespace {
+
+// Fractional part of x in [0, 2) (Cranley-Patterson rotation; cheaper than std::fmod).
+inline double Wrap1(double x) { return x >= 1.0 ? x - 1.0 : x; }
 
 // Glossy part of eq. (6) at camera-frame normal n, by MIS over the BRDF lobe and the
 // environment (power heuristic); u-patterns: Hammersley with a per-texel random shift.
@@ -48,33 +50,40 @@ Vec3 IntegrateGlossy(const EnvironmentMap& env, const Brdf& brdf, const Mat3& R,
   const Vec3 wo = frame.ToLocal(OmegaO());
   if (wo.z() <= 1e-6) return Vec3::Zero();
   const Mat3 Rt = R.transpose();
-  if (brdf.SharpGlossy() && nb > 0) ne = 0;  // lobe sampling only (see Brdf::SharpGlossy)
+  if (brdf.SharpGlossy() && nb > 0) {
+    // Lobe sampling only (see Brdf::SharpGlossy). The lobe (< ~1 deg) is narrower than an
+    // RM texel, so its integrand varies little: a quarter of the samples (>= 8) suffices.
+    ne = 0;
+    nb = std::min(nb, std::max(8, nb / 4));
+  }
   Vec3 sum = Vec3::Zero();
   const double sx = rng.Uniform(), sy = rng.Uniform(), sz = rng.Uniform();
   for (int i = 0; i < nb; ++i) {
-    const Vec3 u(std::fmod((i + 0.5) / nb + sx, 1.0), std::fmod(RadicalInverse2(i) + sy, 1.0),
-                 std::fmod(RadicalInverse2(i * 7 + 3) + sz, 1.0));
+    const Vec3 u(Wrap1((i + 0.5) / nb + sx), Wrap1(RadicalInverse2(i) + sy), Wrap1(RadicalInverse2(i * 7 + 3) + sz));
     Vec3 wi;
     double pb;
     if (!brdf.SampleGlossy(wo, u, &wi, &pb)) continue;
     const Vec3 w_world = Rt * frame.FromLocal(wi);
-    const double pe = ne > 0 ? env.Pdf(w_world) : 0.0;
+    double pe = 0.0;
+    const Vec3 L = env.RadianceAndPdf(w_world, &pe);
+    if (ne == 0) pe = 0.0;
     const double b2 = (nb * pb) * (nb * pb), e2 = (ne * pe) * (ne * pe);
     const double weight = b2 / (b2 + e2);
-    sum += brdf.EvalGlossy(wi, wo).cwiseProduct(env.Radiance(w_world)) * (wi.z() * weight / (nb * pb));
+    sum += brdf.EvalGlossy(wi, wo).cwiseProduct(L) * (wi.z() * weight / (nb * pb));
   }
   const double tx = rng.Uniform(), ty = rng.Uniform();
   for (int i = 0; i < ne; ++i) {
     double pe;
+    Vec3 L;
     const Vec3 w_world =
-        env.Sample(std::fmod((i + 0.5) / ne + tx, 1.0), std::fmod(RadicalInverse2(i) + ty, 1.0), &pe);
+        env.Sample(Wrap1((i + 0.5) / ne + tx), Wrap1(RadicalInverse2(i) + ty), &pe, &L);
     if (pe <= 0.0) continue;
     const Vec3 wi = frame.ToLocal(R * w_world);
     if (wi.z() <= 0.0) continue;
     const double pb = nb > 0 ? brdf.PdfGlossy(wo, wi) : 0.0;
     const double b2 = (nb * pb) * (nb * pb), e2 = (ne * pe) * (ne * pe);
     const double weight = e2 / (b2 + e2);
-    sum += brdf.EvalGlossy(wi, wo).cwiseProduct(env.Radiance(w_world)) * (wi.z() * weight / (ne * pe));
+    sum += brdf.EvalGlossy(wi, wo).cwiseProduct(L) * (wi.z() * weight / (ne * pe));
   }
   return sum;
 }
@@ -99,8 +108,9 @@ Vec3 ReflectanceMap::Integrate(const EnvironmentMap& env, const Brdf& brdf, cons
 }
 
 ReflectanceMap ReflectanceMap::Compute(const EnvironmentMap& env, const Brdf& brdf, const Mat3& R,
-                                       const ReflectanceMapOptions& options) {
-  options.Check();
+                                       const ReflectanceMapOptions& nominal) {
+  nominal.Check();
+  const ReflectanceMapOptions options = EffectiveRmOptions(brdf, nominal);
   if (!IsRotation(R, 1e-6)) throw std::runtime_error("camera rotation for the reflectance map is not a rotation");
   const int s = options.resolution;
   ReflectanceMap rm;
@@ -108,7 +118,7 @@ ReflectanceMap ReflectanceMap::Compute(const EnvironmentMap& env, const Brdf& br
   rm.layout_ = options.grid_layout;
   const bool refl = options.grid_layout == RmLayout::kReflection;
   env.Irradiance(Vec3(0, 0, 1));  // build the irradiance table before going parallel
-  const double r_max = 1.0 + 3.0 / s;  // fill one ring of texels beyond the rim for bilinear
+  const double r_max = 1.0 + 7.0 / s;  // fill rings of texels beyond the rim for bicubic lookups
   tbb::parallel_for(tbb::blocked_range<int>(0, s), [&](const tbb::blocked_range<int>& rows) {
     for (int i = rows.begin(); i < rows.end(); ++i) {
       Rng rng(MixSeed(options.seed, uint64_t(i)));
@@ -147,14 +157,30 @@ Vec3 ReflectanceMap::Lookup(const Vec3& n_in) const {
   const double x = (a + 1.0) * 0.5 * s - 0.5, y = (b + 1.0) * 0.5 * s - 0.5;
   const int x0 = std::clamp(int(std::floor(x)), 0, s - 2), y0 = std::clamp(int(std::floor(y)), 0, s - 2);
   const double fx = std::clamp(x - x0, 0.0, 1.0), fy = std::clamp(y - y0, 0.0, 1.0);
-  const float* p00 = &grid_.data[(size_t(y0) * s + x0) * 3];
-  const float* p10 = p00 + 3;
-  const float* p01 = p00 + size_t(s) * 3;
-  const float* p11 = p01 + 3;
-  Vec3 out;
-  for (int k = 0; k < 3; ++k)
-    out[k] = (1 - fy) * ((1 - fx) * p00[k] + fx * p10[k]) + fy * ((1 - fx) * p01[k] + fx * p11[k]);
-  return out;
+  // Catmull-Rom weights (interpolating, third order: the grid can be coarse for smooth
+  // maps); indices clamped at the grid border.
+  auto weights = [](double t, double w[4]) {
+    const double t2 = t * t, t3 = t2 * t;
+    w[0] = 0.5 * (-t3 + 2 * t2 - t);
+    w[1] = 0.5 * (3 * t3 - 5 * t2 + 2);
+    w[2] = 0.5 * (-3 * t3 + 4 * t2 + t);
+    w[3] = 0.5 * (t3 - t2);
+  };
+  double wx[4], wy[4];
+  weights(fx, wx);
+  weights(fy, wy);
+  double acc[3] = {0, 0, 0};
+  for (int m = 0; m < 4; ++m) {
+    const int yy = std::clamp(y0 - 1 + m, 0, s - 1);
+    const float* row = &grid_.data[size_t(yy) * s * 3];
+    double racc[3] = {0, 0, 0};
+    for (int l = 0; l < 4; ++l) {
+      const float* p = row + size_t(std::clamp(x0 - 1 + l, 0, s - 1)) * 3;
+      for (int k = 0; k < 3; ++k) racc[k] += wx[l] * p[k];
+    }
+    for (int k = 0; k < 3; ++k) acc[k] += wy[m] * racc[k];
+  }
+  return Vec3(std::max(0.0, acc[0]), std::max(0.0, acc[1]), std::max(0.0, acc[2]));
 }
 
 Image ReflectanceMap::ToImage(RmLayout layout, int size) const {
@@ -182,9 +208,10 @@ std::shared_ptr<const ReflectanceMap> ReflectanceMapCache::Get(const Environment
                                                                const Mat3& R, const ReflectanceMapOptions& o) {
   std::ostringstream key;
   key.precision(12);
-  key << env.name() << "|" << &env.image() << "|" << env.env_from_world().reshaped().transpose() << "|"
+  key << env.name() << "|" << env.data().get() << "|" << env.env_from_world().reshaped().transpose() << "|"
       << brdf.Key() << "|" << R.reshaped().transpose() << "|" << o.resolution << "," << o.brdf_samples << ","
-      << o.env_samples << "," << o.seed;
+      << o.env_samples << "," << o.seed << "," << int(o.grid_layout) << "," << o.adaptive << ","
+      << o.min_resolution << "," << o.texels_per_alpha << "," << o.max_sample_factor;
   const std::string k = key.str();
   {
     std::lock_guard<std::mutex> lock(mutex_);

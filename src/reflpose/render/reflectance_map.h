@@ -13,6 +13,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "reflpose/core/rm_layout.h"
 #include "reflpose/core/types.h"
 #include "reflpose/io/image_io.h"
 #include "reflpose/render/brdf.h"
@@ -20,16 +21,7 @@
 
 namespace reflpose {
 
-enum class RmLayout { kNormal, kReflection };
-
-// `normal` layout: disk coordinates (a, b) -> n = (a, b, -sqrt(1 - a^2 - b^2)).
-Vec3 NormalFromDisk(double a, double b);
-// `reflection` layout: (a, b), r = |(a,b)| <= 1 -> l = (sin(pi r) a/r, sin(pi r) b/r, -cos(pi r)).
-Vec3 ReflectionFromDisk(double a, double b);
-// Inverse of ReflectionFromDisk: l (unit, camera frame) -> (a, b).
-Vec2 DiskFromReflection(const Vec3& l);
-// Disk coordinates of pixel (i = row, j = column) of an S x S layout image.
-inline Vec2 DiskOfPixel(int i, int j, int s) { return Vec2(2.0 * (j + 0.5) / s - 1.0, 2.0 * (i + 0.5) / s - 1.0); }
+// Layouts and their disk mappings: core/rm_layout.h.
 
 struct ReflectanceMapOptions {
   int resolution = 128;    // S: side of the internal grid [texels], >= 8
@@ -39,8 +31,19 @@ struct ReflectanceMapOptions {
   int brdf_samples = 32;   // glossy-lobe samples per texel (MIS with env_samples)
   int env_samples = 32;    // environment samples per texel
   uint64_t seed = 0;       // sample pattern seed
+  // Bandwidth-aware budget (docs/render.md): a BRDF whose narrowest lobe has GGX alpha a
+  // gives a smooth map, so its grid shrinks to max(min_resolution, ceil(texels_per_alpha / a))
+  // (never above `resolution`) and the samples per texel grow by the saved texel factor
+  // (at most max_sample_factor), for about the same cost and less noise.
+  bool adaptive = true;
+  int min_resolution = 32;         // smallest adaptive grid side [texels]
+  double texels_per_alpha = 12.0;  // grid side x alpha
+  double max_sample_factor = 8.0;  // cap on the per-texel sample multiplier
   void Check() const;      // throws on invalid values
 };
+
+// The grid side and sample counts Compute uses for this BRDF (options.adaptive applied).
+ReflectanceMapOptions EffectiveRmOptions(const Brdf& brdf, const ReflectanceMapOptions& options);
 
 class ReflectanceMap {
  public:
@@ -54,8 +57,8 @@ class ReflectanceMap {
   static Vec3 Integrate(const EnvironmentMap& env, const Brdf& brdf, const Mat3& cam_from_world, const Vec3& n,
                         int brdf_samples, int env_samples, uint64_t seed);
 
-  // Bilinear lookup at a camera-frame normal (normalised internally; n_z > 0 is clamped
-  // to the rim).
+  // Bicubic (Catmull-Rom, clamped >= 0) lookup at a camera-frame normal (normalised
+  // internally; n_z > 0 is clamped to the rim).
   Vec3 Lookup(const Vec3& n) const;
   // The map as an S x S RGB image in either layout (0 outside the disk).
   Image ToImage(RmLayout layout, int size) const;

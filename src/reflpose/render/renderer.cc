@@ -71,12 +71,52 @@ Vec3 ShadeWithOcclusion(const RayCaster& caster, const EnvironmentMap& env, cons
   return sum;
 }
 
+// One-bounce interreflection correction of an RM-shaded sample (docs/render.md): the RM's
+// glossy part integrates the environment over the whole lobe; for lobe directions whose
+// secondary ray hits the object, replace L_env(w_i) by the hit point's radiance,
+// approximated by the camera's RM at the hit normal, E_k(n_q) (its radiance toward the
+// camera rather than toward p: exact for Lambertian surfaces, approximate for glossy).
+// Estimator: (1/K) sum_i f_g(w_i, w_o) cos / pdf (L_hit - L_env(w_i)) over K lobe
+// samples; 0 where no secondary ray hits, so such pixels keep the RM value exactly.
+Vec3 InterreflectionCorrection(const RayCaster& caster, const EnvironmentMap& env, const Brdf& brdf,
+                               const ReflectanceMap& rm, const Mat3& R, const Vec3& p, const Vec3& n_world,
+                               const Vec3& ng_world, const Vec3& wo_world, int k, Rng& rng) {
+  const Frame frame(n_world);
+  const Vec3 wo = frame.ToLocal(wo_world);
+  if (wo.z() <= 0) return Vec3::Zero();
+  const Vec3 ng_out = ng_world.dot(wo_world) > 0 ? ng_world : Vec3(-ng_world);  // facing the viewer
+  const Vec3 origin = p + 1e-4 * ng_out;
+  Vec3 sum = Vec3::Zero();
+  const double s0 = rng.Uniform(), s1 = rng.Uniform(), s2 = rng.Uniform();
+  for (int i = 0; i < k; ++i) {
+    const Vec3 u(std::fmod((i + s0) / k, 1.0), std::fmod(RadicalInverse2(i) + s1, 1.0),
+                 std::fmod(RadicalInverse2(i * 7 + 3) + s2, 1.0));
+    Vec3 wi;
+    double pdf;
+    if (!brdf.SampleGlossy(wo, u, &wi, &pdf) || wi.z() <= 0 || pdf <= 0) continue;
+    const Vec3 wi_world = frame.FromLocal(wi);
+    // Below the facet (shading and geometric normals differ): an artefact of smooth
+    // normals, not a view of the object; keep the RM's value for it.
+    if (wi_world.dot(ng_out) <= 0) continue;
+    const Hit h = caster.Intersect(origin, wi_world);
+    if (h.prim < 0) continue;
+    const Vec3 ngq = caster.GeometricNormal(h);
+    const Vec3 nq = ngq.dot(wi_world) > 0 ? Vec3(-caster.Normal(h)) : caster.Normal(h);  // two-sided
+    const Vec3 l_hit = rm.Lookup(FacingNormal(R * nq));
+    sum += brdf.EvalGlossy(wi, wo).cwiseProduct(l_hit - env.Radiance(wi_world)) * (wi.z() / (pdf * k));
+  }
+  return sum;
+}
+
 }  // namespace
 
 void RenderOptions::Check() const {
   if (supersampling < 1 || supersampling > 16) throw std::runtime_error("supersampling must be in [1, 16]");
   rm.Check();
   if (occlusion_samples < 1) throw std::runtime_error("occlusion_samples must be >= 1");
+  if (interreflection_samples < 1) throw std::runtime_error("interreflection_samples must be >= 1");
+  if (interreflection && shading != ShadingMode::kReflectanceMap)
+    throw std::runtime_error("interreflection needs shading \"rm\"");
   if (noise_sigma < 0) throw std::runtime_error("noise_sigma must be >= 0");
   if (max_pixel_corrs < 0 || reflection_corr_grid < 0) throw std::runtime_error("correspondence counts must be >= 0");
 }
@@ -103,6 +143,7 @@ ViewImages RenderView(const RayCaster& caster, const OrthoCamera& cam, const Env
   const Mat3& R = cam.cam_from_world;
   const Vec3 wo_world = R.transpose() * OmegaO();
   const bool occl = options.shading == ShadingMode::kOcclusion;
+  const bool inter = !occl && options.interreflection && brdf.HasGlossy();
   if (!occl && !rm) throw std::runtime_error("RenderView needs a reflectance map");
   tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const tbb::blocked_range<int>& rows) {
     for (int y = rows.begin(); y < rows.end(); ++y) {
@@ -126,7 +167,13 @@ ViewImages RenderView(const RayCaster& caster, const OrthoCamera& cam, const Env
               rad += ShadeWithOcclusion(caster, env, brdf, caster.Position(hit), R.transpose() * n_cam, ng, wo_world,
                                       options.occlusion_samples, rng);
             } else {
-              rad += rm->Lookup(n_cam);
+              Vec3 e = rm->Lookup(n_cam);
+              if (inter) {
+                e += InterreflectionCorrection(caster, env, brdf, *rm, R, caster.Position(hit), R.transpose() * n_cam,
+                                               ng, wo_world, options.interreflection_samples, rng);
+                e = e.cwiseMax(0.0);  // the correction is an estimate: keep radiance >= 0
+              }
+              rad += e;
             }
             nsum += n_cam;
             zsum += kRayStartZ + hit.t;
@@ -145,39 +192,69 @@ ViewImages RenderView(const RayCaster& caster, const OrthoCamera& cam, const Env
   return out;
 }
 
+namespace {
+
+// Visible-in-both test from camera a's pixel centre (x + 0.5, y + 0.5) to camera b: the
+// surface point X, its exact projection in b, and the (two-sided) world normal.
+bool CorrespondAt(const RayCaster& caster, const OrthoCamera& ca, const OrthoCamera& cb, int x, int y, Vec3* X,
+                  Vec2* uv_b, Vec3* n_world) {
+  const double tol = 1e-5;  // depth consistency: same surface point within this [world units]
+  Vec3 o, d;
+  ca.Ray(x + 0.5, y + 0.5, kRayStartZ, &o, &d);
+  const Hit ha = caster.Intersect(o, d);
+  if (ha.prim < 0) return false;
+  *X = caster.Position(ha);
+  // Two-sided as in RenderView; the side seen in view a must be the side seen in view b.
+  *n_world = caster.GeometricNormal(ha).dot(d) > 0 ? Vec3(-caster.Normal(ha)) : caster.Normal(ha);
+  const Vec3 na = ca.cam_from_world * *n_world, nb = cb.cam_from_world * *n_world;
+  if (na.z() > -1e-3 || nb.z() > -1e-3) return false;  // visible (front-facing) in both
+  const Vec3 pb = cb.Project(*X);
+  if (pb.x() < 0 || pb.y() < 0 || pb.x() >= cb.width || pb.y() >= cb.height) return false;
+  Vec3 ob, db;
+  cb.Ray(pb.x(), pb.y(), kRayStartZ, &ob, &db);
+  const Hit hb = caster.Intersect(ob, db);
+  if (hb.prim < 0 || (caster.Position(hb) - *X).norm() > tol) return false;  // occluded in view b
+  *uv_b = pb.head<2>();
+  return true;
+}
+
+}  // namespace
+
 GroundTruthCorrespondences ComputeCorrespondences(const RayCaster& caster, const OrthoCamera& c1,
                                                   const OrthoCamera& c2, const RenderOptions& options) {
   const Mat3 R21 = c1.cam_from_world * c2.cam_from_world.transpose();
   const int w = c1.width, h = c1.height;
   std::vector<std::vector<std::pair<PixelNormalCorr, Vec3>>> rows(h);
-  const double tol = 1e-5;  // depth consistency: same surface point within this [world units]
+  Image dense12(w, h, 3), dense21(c2.width, c2.height, 3);
   tbb::parallel_for(0, h, [&](int y) {
     for (int x = 0; x < w; ++x) {
-      Vec3 o, d;
-      const double u1 = x + 0.5, v1 = y + 0.5;
-      c1.Ray(u1, v1, kRayStartZ, &o, &d);
-      const Hit h1 = caster.Intersect(o, d);
-      if (h1.prim < 0) continue;
-      const Vec3 X = caster.Position(h1);
-      // Two-sided as in RenderView; the side seen in view 1 must be the side seen in view 2.
-      const Vec3 nw = caster.GeometricNormal(h1).dot(d) > 0 ? Vec3(-caster.Normal(h1)) : caster.Normal(h1);
-      const Vec3 n1 = c1.cam_from_world * nw, n2 = c2.cam_from_world * nw;
-      if (n1.z() > -1e-3 || n2.z() > -1e-3) continue;  // visible (front-facing) in both
-      const Vec3 p2 = c2.Project(X);
-      if (p2.x() < 0 || p2.y() < 0 || p2.x() >= c2.width || p2.y() >= c2.height) continue;
-      Vec3 o2, d2;
-      c2.Ray(p2.x(), p2.y(), kRayStartZ, &o2, &d2);
-      const Hit h2 = caster.Intersect(o2, d2);
-      if (h2.prim < 0 || (caster.Position(h2) - X).norm() > tol) continue;  // occluded in view 2
+      Vec3 X, nw;
+      Vec2 uv2;
+      if (!CorrespondAt(caster, c1, c2, x, y, &X, &uv2, &nw)) continue;
       PixelNormalCorr c;
-      c.uv1 = Vec2(u1, v1);
-      c.uv2 = p2.head<2>();
-      c.n1 = n1;
-      c.n2 = R21.transpose() * n1;  // = R2 nw up to rounding; exact n1 = R21 n2 by construction
+      c.uv1 = Vec2(x + 0.5, y + 0.5);
+      c.uv2 = uv2;
+      c.n1 = c1.cam_from_world * nw;
+      c.n2 = R21.transpose() * c.n1;  // = R2 nw up to rounding; exact n1 = R21 n2 by construction
       rows[y].emplace_back(c, X);
+      dense12.at(x, y, 0) = float(uv2.x());
+      dense12.at(x, y, 1) = float(uv2.y());
+      dense12.at(x, y, 2) = 1.0f;
+    }
+  });
+  tbb::parallel_for(0, c2.height, [&](int y) {
+    for (int x = 0; x < c2.width; ++x) {
+      Vec3 X, nw;
+      Vec2 uv1;
+      if (!CorrespondAt(caster, c2, c1, x, y, &X, &uv1, &nw)) continue;
+      dense21.at(x, y, 0) = float(uv1.x());
+      dense21.at(x, y, 1) = float(uv1.y());
+      dense21.at(x, y, 2) = 1.0f;
     }
   });
   GroundTruthCorrespondences out;
+  out.dense12 = std::move(dense12);
+  out.dense21 = std::move(dense21);
   for (auto& r : rows)
     for (auto& [c, X] : r) {
       out.pixel_normal.push_back(c);
@@ -209,6 +286,21 @@ GroundTruthCorrespondences ComputeCorrespondences(const RayCaster& caster, const
       out.reflection.push_back({n1, n2});
     }
   return out;
+}
+
+Image ReflectionLayoutCorrespondenceMap(const Mat3& R21, int size) {
+  Image map(size, size, 3);
+  for (int i = 0; i < size; ++i)
+    for (int j = 0; j < size; ++j) {
+      const Vec2 ab = DiskOfPixel(i, j, size);
+      if (ab.norm() >= 1.0) continue;
+      const Vec3 l2 = R21.transpose() * ReflectionFromDisk(ab.x(), ab.y());
+      const Vec2 xy = PixelOfDisk(DiskFromReflection(l2), size);
+      map.at(j, i, 0) = float(xy.x() + 0.5);
+      map.at(j, i, 1) = float(xy.y() + 0.5);
+      map.at(j, i, 2) = 1.0f;
+    }
+  return map;
 }
 
 void ApplySensor(Image* radiance, const Image& coverage, const RenderOptions& o, uint64_t seed) {

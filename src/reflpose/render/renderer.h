@@ -26,6 +26,11 @@ struct RenderOptions {
   ReflectanceMapOptions rm;        // reflectance-map grid and sampling
   ShadingMode shading = ShadingMode::kReflectanceMap;
   int occlusion_samples = 64;      // per-pixel samples per strategy, kOcclusion only
+  // One-bounce interreflection (kReflectanceMap only): per pixel sample, interreflection_samples
+  // secondary rays drawn from the glossy lobe; where one hits the object, the environment
+  // radiance of that direction is replaced by the hit point's RM radiance (docs/render.md).
+  bool interreflection = false;
+  int interreflection_samples = 4;  // secondary rays per pixel sample, >= 1
   double exposure_stops = 0.0;     // radiance *= 2^exposure (applied to EXR and PNG)
   double noise_sigma = 0.0;        // additive Gaussian sensor noise, std relative to mean object radiance
   double png_white = 0.0;          // PNG tone map: radiance/white then sRGB; <= 0: auto (99th pct on object)
@@ -62,6 +67,11 @@ struct GroundTruthCorrespondences {
   std::vector<Vec3> points_world;  // the surface points
   // RM texel normals n1 (reflection-correspondence grid) and n2 = refl^-1(R21^T refl(n1)).
   std::vector<ReflectionCorr> reflection;
+  // Dense maps, W x H x 3: at every pixel centre of view 1 (dense12) / view 2 (dense21)
+  // whose surface point is visible and depth-consistent in the other view, (u, v, 1) =
+  // its exact projection there [px, pixel centres at +0.5]; (0, 0, 0) elsewhere. Not
+  // subsampled (pixel_normal above is the capped list of dense12's valid pixels).
+  Image dense12, dense21;
 };
 
 struct PairRender {
@@ -81,6 +91,12 @@ PairRender RenderPair(const Scene& scene, ReflectanceMapCache* cache = nullptr);
 // Ground truth: pixel/3D and reflection correspondences (tolerance: depth consistency).
 GroundTruthCorrespondences ComputeCorrespondences(const RayCaster& caster, const OrthoCamera& c1,
                                                   const OrthoCamera& c2, const RenderOptions& options);
+
+// Reflection-layout RM correspondence map for RM images of side `size`: at every pixel of
+// view 1's reflection-layout RM inside the disk, (x, y, 1) = the position [px, centres at
+// +0.5] in view 2's reflection-layout RM that sees the same world direction,
+// l2 = R21^T l1 (a bijection of the disk); (0, 0, 0) outside the disk.
+Image ReflectionLayoutCorrespondenceMap(const Mat3& R21, int size);
 
 // Exposure, noise (seeded) on a radiance image (in place).
 void ApplySensor(Image* radiance, const Image& coverage, const RenderOptions& options, uint64_t seed);

@@ -15,12 +15,21 @@ Distribution1D::Distribution1D(const std::vector<double>& f) : func_(f), cdf_(f.
   } else {
     for (int i = 1; i <= n; ++i) cdf_[i] /= integral_;
   }
+  guide_.assign(n + 1, 0);
+  int i = 0;
+  for (int k = 0; k <= n; ++k) {
+    const double u = double(k) / n;
+    while (i + 1 <= n && cdf_[i + 1] <= u) ++i;
+    guide_[k] = i;
+  }
 }
 
 double Distribution1D::Sample(double u, double* pdf, int* offset) const {
   const int n = int(func_.size());
   // Largest index with cdf_[i] <= u.
-  int i = int(std::upper_bound(cdf_.begin(), cdf_.end(), u) - cdf_.begin()) - 1;
+  const int k = std::clamp(int(u * n), 0, n - 1);
+  const int lo = guide_.empty() ? 0 : guide_[k], hi = guide_.empty() ? n : std::min(n, guide_[k + 1] + 1);
+  int i = int(std::upper_bound(cdf_.begin() + lo, cdf_.begin() + hi + 1, u) - cdf_.begin()) - 1;
   i = std::clamp(i, 0, n - 1);
   while (i < n - 1 && cdf_[i + 1] - cdf_[i] <= 0.0) ++i;  // skip empty cells
   if (offset) *offset = i;

@@ -98,6 +98,9 @@ class Distribution1D {
 
  private:
   std::vector<double> func_, cdf_;
+  // Guide table (cutpoint method): guide_[k] = last i with cdf_[i] <= k / n, so that
+  // Sample searches only [guide_[k], guide_[k+1]] instead of the whole CDF.
+  std::vector<int> guide_;
   double integral_ = 0.0;
 };
 

@@ -125,8 +125,20 @@ std::shared_ptr<Brdf> MaterialFromSpec(const json& m, const SpecContext& ctx) {
     return std::make_shared<DielectricBrdf>(o);
   }
   if (type == "neural") {
-    return std::make_shared<NeuralBrdf>(ResolveAssetPath(Str(m, "file", "", "material"), ctx, "neural BRDF"),
-                                        m.value("clamp_albedo", true));
+    const std::string path = ResolveAssetPath(Str(m, "file", "", "material"), ctx, "neural BRDF");
+    const bool clamp = m.value("clamp_albedo", true);
+    const std::string key = "neural:" + path + (clamp ? "|clamp" : "|raw");
+    if (ctx.cache) {
+      std::lock_guard<std::mutex> lock(ctx.cache->mutex);
+      auto it = ctx.cache->brdfs.find(key);
+      if (it != ctx.cache->brdfs.end()) return it->second;
+    }
+    auto brdf = std::make_shared<NeuralBrdf>(path, clamp);  // estimates the albedo: once per file
+    if (ctx.cache) {
+      std::lock_guard<std::mutex> lock(ctx.cache->mutex);
+      ctx.cache->brdfs.emplace(key, brdf);
+    }
+    return brdf;
   }
   Fail("unknown material.type '" + type + "' (use lambert, conductor, dielectric, principled or neural)");
 }
@@ -142,24 +154,16 @@ std::shared_ptr<EnvironmentMap> EnvironmentFromSpec(const json& e, const SpecCon
   std::string name;
   if (e.contains("file")) {
     name = ResolveAssetPath(Str(e, "file", "", "environment"), ctx, "environment map");
-    std::shared_ptr<const Image> cached;
+    const std::string key = name + "*" + std::to_string(intensity);
     if (ctx.cache) {
       std::lock_guard<std::mutex> lock(ctx.cache->mutex);
-      auto it = ctx.cache->images.find(name);
-      if (it != ctx.cache->images.end()) cached = it->second;
+      auto it = ctx.cache->environments.find(key);
+      if (it != ctx.cache->environments.end()) return std::make_shared<EnvironmentMap>(it->second, env_from_world);
     }
-    if (cached) {
-      img = *cached;
-    } else {
-      try {
-        img = ReadImageLinear(name);
-      } catch (const std::exception& ex) {
-        Fail(std::string("unreadable environment map: ") + ex.what());
-      }
-      if (ctx.cache) {
-        std::lock_guard<std::mutex> lock(ctx.cache->mutex);
-        ctx.cache->images[name] = std::make_shared<const Image>(img);
-      }
+    try {
+      img = ReadImageLinear(name);
+    } catch (const std::exception& ex) {
+      Fail(std::string("unreadable environment map: ") + ex.what());
     }
     if (img.channels == 4) {
       Image rgb(img.width, img.height, 3);
@@ -167,6 +171,15 @@ std::shared_ptr<EnvironmentMap> EnvironmentFromSpec(const json& e, const SpecCon
         for (int k = 0; k < 3; ++k) rgb.data[i * 3 + k] = img.data[i * 4 + k];
       img = std::move(rgb);
     }
+    if (img.channels != 3) Fail("environment map '" + name + "' must be an RGB image");
+    if (intensity != 1.0)
+      for (float& v : img.data) v *= float(intensity);
+    auto data = std::make_shared<const EnvironmentData>(std::move(img), key);
+    if (ctx.cache) {
+      std::lock_guard<std::mutex> lock(ctx.cache->mutex);
+      data = ctx.cache->environments.emplace(key, data).first->second;  // first writer wins
+    }
+    return std::make_shared<EnvironmentMap>(data, env_from_world);
   } else if (e.contains("procedural")) {
     ProceduralEnvOptions o;
     o.kind = ParseProceduralKind(Str(e, "procedural", "", "environment"));
@@ -255,6 +268,11 @@ RenderOptions OptionsFromSpec(const json& o) {
   else if (shading == "occlusion") r.shading = ShadingMode::kOcclusion;
   else Fail("options.shading must be \"rm\" or \"occlusion\"");
   r.occlusion_samples = Int(o, "occlusion_samples", r.occlusion_samples, "options");
+  if (o.contains("interreflection")) {
+    if (!o["interreflection"].is_boolean()) Fail("options.interreflection must be true or false");
+    r.interreflection = o["interreflection"].get<bool>();
+  }
+  r.interreflection_samples = Int(o, "interreflection_samples", r.interreflection_samples, "options");
   r.exposure_stops = Num(o, "exposure_stops", r.exposure_stops, "options");
   r.noise_sigma = Num(o, "noise_sigma", r.noise_sigma, "options");
   r.png_white = Num(o, "png_white", r.png_white, "options");

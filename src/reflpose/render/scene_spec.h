@@ -15,11 +15,15 @@
 
 namespace reflpose {
 
-// Loaded meshes and images by resolved path, reused across scenes (dataset generation).
+// Loaded assets reused across scenes (dataset generation): meshes, file environments
+// (image, sampling CDF and irradiance table, shared by every rotation of the map) and
+// neural BRDFs (weights and their albedo estimate). Procedural environments are not kept
+// (each is seeded per pair).
 struct AssetCache {
   std::mutex mutex;
-  std::map<std::string, std::shared_ptr<const TriangleMesh>> meshes;  // key: path|up_axis
-  std::map<std::string, std::shared_ptr<const Image>> images;
+  std::map<std::string, std::shared_ptr<const TriangleMesh>> meshes;       // key: path|up_axis
+  std::map<std::string, std::shared_ptr<const EnvironmentData>> environments;  // key: path*intensity
+  std::map<std::string, std::shared_ptr<Brdf>> brdfs;                      // key: neural:path|clamp
 };
 
 struct SpecContext {

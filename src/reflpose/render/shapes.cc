@@ -75,7 +75,7 @@ TriangleMesh LoadMesh(const std::string& path, MeshUpAxis up, bool use_file_norm
   Assimp::Importer importer;
   const aiScene* scene = importer.ReadFile(
       path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
-                aiProcess_FindDegenerates | aiProcess_SortByPType | (use_file_normals ? 0 : aiProcess_DropNormals));
+                aiProcess_FindDegenerates | aiProcess_SortByPType | (use_file_normals ? 0u : unsigned(aiProcess_DropNormals)));
   if (!scene || !scene->mRootNode || scene->mNumMeshes == 0) {
     throw std::runtime_error("cannot read mesh '" + path + "': " + importer.GetErrorString());
   }

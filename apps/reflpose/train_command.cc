@@ -1,0 +1,86 @@
+// `reflpose train features --kind normal --data DIR --out MODEL.pt ...`: contrastive
+// training of the correspondence feature extractors (issue 4). Progress per logged step,
+// checkpoints and resume (--checkpoint-dir), Ctrl-C stops after writing a checkpoint.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "commands.h"
+#include "reflpose/pipeline/training_data.h"
+
+namespace reflpose::cli {
+namespace {
+
+struct TrainFeatureArgs {
+  std::string kind = "normal", data, val, out, checkpoint_dir;
+  int max_pairs = 0, val_pairs = 64;
+  bool no_gbr = false, no_rot_scale = false, force = false;
+  FeatureTrainOptions o;
+};
+
+void RunTrainFeatures(const TrainFeatureArgs& a) {
+  if (a.kind != "normal") {
+    throw CommandError("--kind " + a.kind + ": only the normal-map extractor is trainable so far (the RM extractor is not implemented yet)");
+  }
+  CheckOutputFile(a.out, a.force);
+  FeatureTrainOptions o = a.o;
+  o.gbr_augmentation = !a.no_gbr;
+  o.rotation_scale_augmentation = !a.no_rot_scale;
+  o.checkpoint_dir = a.checkpoint_dir;
+  const std::string bad = o.Check();
+  if (!bad.empty()) throw CommandError("invalid option: " + bad);
+  auto prog = [](const char* what) {
+    return [what](int i, int n) {
+      if (i % 100 == 0 || i == n) std::fprintf(stderr, "\rloading %s pairs: %d/%d", what, i, n);
+      if (i == n) std::fprintf(stderr, "\n");
+    };
+  };
+  const auto train = LoadFeatureTrainingPairs(a.data, a.max_pairs, prog("training"));
+  std::vector<FeatureTrainingPair> val;
+  if (!a.val.empty()) val = LoadFeatureTrainingPairs(a.val, a.val_pairs, prog("validation"));
+  std::printf("training %s feature extractor on %zu pairs (%zu validation), %d steps, GBR aug %s, rotation/scale aug %s\n",
+              a.kind.c_str(), train.size(), val.size(), o.steps, o.gbr_augmentation ? "on" : "off",
+              o.rotation_scale_augmentation ? "on" : "off");
+  std::fflush(stdout);
+  const FeatureTrainReport r = TrainFeatureNet(train, val, o, a.out, [](const std::string& l) {
+    std::printf("%s\n", l.c_str());
+    std::fflush(stdout);
+  });
+  if (r.interrupted) {
+    std::printf("interrupted at step %d; checkpoint written to %s (rerun the same command to resume)\n",
+                r.steps_done, a.checkpoint_dir.c_str());
+    throw CommandError("training interrupted", 130);
+  }
+  std::printf("done: %d steps, last loss %.4f, validation precision@3px (GBR + 3 deg) %.4f, %.0f s; wrote %s\n",
+              r.steps_done, r.last_loss, r.val_precision, r.wall_s, a.out.c_str());
+}
+
+}  // namespace
+
+void RegisterTrainCommand(CLI::App& app) {
+  CLI::App* train = app.add_subcommand("train", "Train networks (feature extractors)");
+  train->require_subcommand(1);
+  auto a = std::make_shared<TrainFeatureArgs>();
+  CLI::App* sub = train->add_subcommand("features", "Contrastive (InfoNCE) training of correspondence features");
+  sub->add_option("--kind", a->kind, "normal (normal-map extractor) or rmap")->check(CLI::IsMember({"normal", "rmap"}))->capture_default_str();
+  sub->add_option("--data", a->data, "training split (reflpose dataset output)")->required();
+  sub->add_option("--val", a->val, "validation split for precision@3px");
+  sub->add_option("--val-pairs", a->val_pairs, "validation pairs used")->capture_default_str();
+  sub->add_option("--max-pairs", a->max_pairs, "use at most this many training pairs (0 = all)")->capture_default_str();
+  sub->add_option("--out", a->out, "output model (.pt, with a .json sidecar)")->required();
+  sub->add_option("--checkpoint-dir", a->checkpoint_dir, "checkpoints; an existing one is resumed");
+  sub->add_option("--steps", a->o.steps, "total optimiser steps")->capture_default_str();
+  sub->add_option("--batch", a->o.batch_pairs, "pairs per step")->capture_default_str();
+  sub->add_option("--corrs", a->o.corrs_per_pair, "correspondences per pair")->capture_default_str();
+  sub->add_option("--lr", a->o.learning_rate, "Adam learning rate")->capture_default_str();
+  sub->add_option("--threads", a->o.threads, "torch threads")->capture_default_str();
+  sub->add_option("--seed", a->o.seed, "seed")->capture_default_str();
+  sub->add_option("--val-every", a->o.val_every, "validation interval [steps]")->capture_default_str();
+  sub->add_option("--noise", a->o.normal_noise_deg, "normal noise augmentation [deg]")->capture_default_str();
+  sub->add_flag("--no-gbr-aug", a->no_gbr, "disable GBR augmentation (the paper's ablation)");
+  sub->add_flag("--no-rot-scale-aug", a->no_rot_scale, "disable in-plane rotation and scale augmentation");
+  sub->add_flag("--force", a->force, "overwrite --out");
+  sub->callback([a]() { RunTrainFeatures(*a); });
+}
+
+}  // namespace reflpose::cli

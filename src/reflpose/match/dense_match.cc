@@ -1,0 +1,100 @@
+#include "reflpose/match/dense_match.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace reflpose {
+
+std::string DenseMatchOptions::Check() const {
+  if (!(spread_fraction > 0.0 && spread_fraction <= 1.0)) return "spread_fraction must be in (0, 1]";
+  if (!(spread_radius >= 0.0) || !(neighbourhood_radius >= 0.0) || !(mutual_radius >= 0.0)) {
+    return "radii must be >= 0";
+  }
+  if (!(ratio > 0.0 && ratio <= 1.0)) return "ratio must be in (0, 1]";
+  if (block_rows < 1) return "block_rows must be >= 1";
+  return "";
+}
+
+void NormalizeRows(FeatureMatrix* F) {
+  for (Eigen::Index r = 0; r < F->rows(); ++r) {
+    const float n = F->row(r).norm();
+    if (n > 0.0f) F->row(r) /= n;
+  }
+}
+
+std::vector<DenseMatch> MatchDense(const FeatureMatrix& F1, const FeatureMatrix& P1,
+                                   const FeatureMatrix& F2, const FeatureMatrix& P2,
+                                   const DenseMatchOptions& o) {
+  const std::string bad = o.Check();
+  if (!bad.empty()) throw std::invalid_argument("invalid match options: " + bad);
+  if (F1.cols() != F2.cols()) throw std::invalid_argument("descriptor dimensions differ");
+  if (P1.rows() != F1.rows() || P2.rows() != F2.rows() || P1.cols() != P2.cols()) {
+    throw std::invalid_argument("positions must have one row per descriptor and equal width");
+  }
+  const Eigen::Index n1 = F1.rows(), n2 = F2.rows();
+  std::vector<DenseMatch> out;
+  if (n1 == 0 || n2 == 0) return out;
+  const double r2_spread = o.spread_radius * o.spread_radius;
+  const double r2_neigh = o.neighbourhood_radius * o.neighbourhood_radius;
+  const double r2_mutual = o.mutual_radius * o.mutual_radius;
+
+  std::vector<int> best_j(n1, -1);
+  std::vector<float> best_s(n1, -2.0f);
+  std::vector<char> keep(n1, 0);
+  std::vector<float> col_best(n2, -2.0f);
+  std::vector<int> col_arg(n2, -1);
+  const FeatureMatrix F2t = F2.transpose();
+  FeatureMatrix S;
+  for (Eigen::Index b0 = 0; b0 < n1; b0 += o.block_rows) {
+    const Eigen::Index nb = std::min<Eigen::Index>(o.block_rows, n1 - b0);
+    S.noalias() = F1.middleRows(b0, nb) * F2t;  // nb x n2 cosine similarities
+    // Column maxima for the mutual check (serial: cheap next to the product).
+    for (Eigen::Index r = 0; r < nb; ++r) {
+      const float* row = S.row(r).data();
+      for (Eigen::Index j = 0; j < n2; ++j) {
+        if (row[j] > col_best[j]) {
+          col_best[j] = row[j];
+          col_arg[j] = static_cast<int>(b0 + r);
+        }
+      }
+    }
+#pragma omp parallel for schedule(static)
+    for (Eigen::Index r = 0; r < nb; ++r) {
+      const float* row = S.row(r).data();
+      const Eigen::Index jb = std::max_element(row, row + n2) - row;
+      const float sb = row[jb];
+      const Eigen::Index i = b0 + r;
+      best_j[i] = static_cast<int>(jb);
+      best_s[i] = sb;
+      if (!(sb > o.min_similarity)) continue;
+      bool ok = true;
+      if (o.filter == MatchFilter::kCandidateSpread) {
+        const float thr = static_cast<float>(o.spread_fraction * sb);
+        for (Eigen::Index j = 0; j < n2 && ok; ++j) {
+          if (row[j] >= thr && (P2.row(j) - P2.row(jb)).squaredNorm() > r2_spread) ok = false;
+        }
+      } else {
+        float second = -2.0f;
+        for (Eigen::Index j = 0; j < n2; ++j) {
+          if (row[j] > second && (P2.row(j) - P2.row(jb)).squaredNorm() > r2_neigh) second = row[j];
+        }
+        ok = second < o.ratio * sb;
+      }
+      keep[i] = ok;
+    }
+  }
+  for (Eigen::Index i = 0; i < n1; ++i) {
+    if (!keep[i]) continue;
+    const int j = best_j[i];
+    if (o.mutual) {
+      const int back = col_arg[j];
+      if (back < 0 || (P1.row(back) - P1.row(i)).squaredNorm() > r2_mutual) continue;
+    }
+    out.push_back(DenseMatch{static_cast<int>(i), j, best_s[i]});
+  }
+  return out;
+}
+
+}  // namespace reflpose

@@ -1,0 +1,99 @@
+#include "reflpose/match/dense_match.h"
+
+#include <gtest/gtest.h>
+
+#include <numeric>
+#include <random>
+
+namespace reflpose {
+namespace {
+
+FeatureMatrix RandomFeatures(int n, int d, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> nd(0.0f, 1.0f);
+  FeatureMatrix F(n, d);
+  for (int i = 0; i < n; ++i) for (int k = 0; k < d; ++k) F(i, k) = nd(rng);
+  NormalizeRows(&F);
+  return F;
+}
+
+FeatureMatrix GridPositions(int n) {
+  FeatureMatrix P(n, 2);
+  for (int i = 0; i < n; ++i) {
+    P(i, 0) = static_cast<float>(i % 50);
+    P(i, 1) = static_cast<float>(i / 50);
+  }
+  return P;
+}
+
+TEST(DenseMatch, RecoversASyntheticPermutation) {
+  const int n = 2000;
+  const FeatureMatrix F1 = RandomFeatures(n, 36, 1), P1 = GridPositions(n);
+  std::vector<int> perm(n);
+  std::iota(perm.begin(), perm.end(), 0);
+  std::shuffle(perm.begin(), perm.end(), std::mt19937_64(2));
+  FeatureMatrix F2(n, 36), P2(n, 2);
+  for (int i = 0; i < n; ++i) {
+    F2.row(perm[i]) = F1.row(i);
+    P2.row(perm[i]) = P1.row(i);
+  }
+  for (MatchFilter f : {MatchFilter::kCandidateSpread, MatchFilter::kRatio}) {
+    DenseMatchOptions o;
+    o.filter = f;
+    o.block_rows = 300;  // exercise several blocks
+    o.neighbourhood_radius = 0.5;
+    const auto m = MatchDense(F1, P1, F2, P2, o);
+    ASSERT_EQ(m.size(), static_cast<size_t>(n));
+    for (const auto& x : m) {
+      EXPECT_EQ(x.j, perm[x.i]);
+      EXPECT_NEAR(x.similarity, 1.0f, 1e-5f);
+    }
+  }
+}
+
+TEST(DenseMatch, AmbiguousRowsAreRejected) {
+  // View 2 holds two far-apart copies of descriptor 0: the spread filter and the ratio
+  // test must both drop row 0; other rows match.
+  const FeatureMatrix F1 = RandomFeatures(100, 16, 3), P1 = GridPositions(100);
+  FeatureMatrix F2(101, 16), P2(101, 2);
+  F2.topRows(100) = F1;
+  P2.topRows(100) = P1;
+  F2.row(100) = F1.row(0);
+  P2.row(100) << 40.0f, 40.0f;
+  for (MatchFilter f : {MatchFilter::kCandidateSpread, MatchFilter::kRatio}) {
+    DenseMatchOptions o;
+    o.filter = f;
+    o.mutual = false;
+    const auto m = MatchDense(F1, P1, F2, P2, o);
+    EXPECT_EQ(m.size(), 99u);
+    for (const auto& x : m) EXPECT_NE(x.i, 0);
+  }
+}
+
+TEST(DenseMatch, MutualCheckDropsOneSidedMatches) {
+  // Rows 0 and 1 of view 1 both best-match row 0 of view 2; only the closer one is mutual.
+  FeatureMatrix F1(2, 2), F2(1, 2), P1(2, 2), P2(1, 2);
+  F1 << 1.0f, 0.0f, 0.8f, 0.6f;
+  F2 << 1.0f, 0.0f;
+  P1 << 0, 0, 100, 100;
+  P2 << 0, 0;
+  DenseMatchOptions o;
+  const auto m = MatchDense(F1, P1, F2, P2, o);
+  ASSERT_EQ(m.size(), 1u);
+  EXPECT_EQ(m[0].i, 0);
+  o.mutual = false;
+  EXPECT_EQ(MatchDense(F1, P1, F2, P2, o).size(), 2u);
+}
+
+TEST(DenseMatch, BadShapesThrow) {
+  const FeatureMatrix F = RandomFeatures(10, 8, 4), P = GridPositions(10);
+  EXPECT_THROW(MatchDense(F, P, RandomFeatures(10, 9, 5), P, {}), std::invalid_argument);
+  EXPECT_THROW(MatchDense(F, GridPositions(9), F, P, {}), std::invalid_argument);
+  DenseMatchOptions o;
+  o.ratio = 0.0;
+  EXPECT_THROW(MatchDense(F, P, F, P, o), std::invalid_argument);
+  EXPECT_TRUE(MatchDense(FeatureMatrix(0, 8), FeatureMatrix(0, 2), F, P, {}).empty());
+}
+
+}  // namespace
+}  // namespace reflpose

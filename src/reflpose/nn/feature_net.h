@@ -1,0 +1,55 @@
+// Per-pixel correspondence features (paper 3.5, supplement E; REFERENCE-NOTES
+// "Correspondence features"): two UNets in series, average-pool down, bilinear up,
+// BatchNorm + ReLU, a D-dimensional L2-normalised output per pixel.
+//
+// Size (CPU budget, 2 cores, about an hour of training): widths 16-32-64-128 over three
+// poolings instead of the reference's 64-512; inputs at 128 x 128. LibTorch is included
+// only in nn/ and shape/ sources (DESIGN.md).
+#pragma once
+
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+namespace reflpose {
+
+struct FeatureNetOptions {
+  int in_channels = 3;                       // normal map: 3; RM input: 10
+  int out_channels = 36;                     // descriptor dimension D
+  std::vector<int> widths = {16, 32, 64, 128};  // per level (levels - 1 poolings)
+  int mid_channels = 32;                     // output of the first UNet
+  std::string Check() const;
+};
+
+class UNetImpl : public torch::nn::Module {
+ public:
+  UNetImpl(int in_channels, int out_channels, const std::vector<int>& widths);
+  torch::Tensor forward(torch::Tensor x);
+
+ private:
+  torch::nn::ModuleList down_{nullptr}, up_{nullptr};
+  torch::nn::Conv2d head_{nullptr};
+  int levels_ = 0;
+};
+TORCH_MODULE(UNet);
+
+class FeatureNetImpl : public torch::nn::Module {
+ public:
+  explicit FeatureNetImpl(const FeatureNetOptions& options = {});
+  // x: B x in_channels x H x W (H, W divisible by 2^(levels-1)) -> B x D x H x W, unit norm.
+  torch::Tensor forward(torch::Tensor x);
+  const FeatureNetOptions& options() const { return options_; }
+
+ private:
+  FeatureNetOptions options_;
+  UNet first_{nullptr}, second_{nullptr};
+};
+TORCH_MODULE(FeatureNet);
+
+// Saves / loads weights plus an options sidecar (path + ".json"). Load throws
+// std::runtime_error with a one-line message if the file is missing or does not fit.
+void SaveFeatureNet(FeatureNet& net, const std::string& path);
+FeatureNet LoadFeatureNet(const std::string& path);
+
+}  // namespace reflpose

@@ -1,0 +1,96 @@
+#include "reflpose/nn/feature_net.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "reflpose/nn/feature_training.h"
+
+namespace reflpose {
+namespace {
+
+TEST(FeatureNet, OutputShapeAndUnitNorm) {
+  torch::manual_seed(0);
+  FeatureNet net(FeatureNetOptions{});
+  net->eval();
+  torch::NoGradGuard ng;
+  const torch::Tensor y = net->forward(torch::randn({2, 3, 64, 48}));
+  ASSERT_EQ(y.sizes(), (std::vector<int64_t>{2, 36, 64, 48}));
+  EXPECT_NEAR(y.norm(2, 1).min().item<float>(), 1.0f, 1e-4f);
+  EXPECT_NEAR(y.norm(2, 1).max().item<float>(), 1.0f, 1e-4f);
+}
+
+TEST(FeatureNet, DeterministicUnderSeedAndSaveLoadRoundTrip) {
+  torch::manual_seed(7);
+  FeatureNet a(FeatureNetOptions{});
+  torch::manual_seed(7);
+  FeatureNet b(FeatureNetOptions{});
+  a->eval();
+  b->eval();
+  torch::NoGradGuard ng;
+  const torch::Tensor x = torch::randn({1, 3, 32, 32});
+  EXPECT_TRUE(torch::allclose(a->forward(x), b->forward(x)));
+  const std::string path = (std::filesystem::temp_directory_path() / "reflpose_fnet_test.pt").string();
+  SaveFeatureNet(a, path);
+  FeatureNet c = LoadFeatureNet(path);
+  EXPECT_TRUE(torch::allclose(a->forward(x), c->forward(x), 1e-5, 1e-6));
+  std::filesystem::remove(path);
+  std::filesystem::remove(path + ".json");
+}
+
+TEST(FeatureNet, LoadErrors) {
+  EXPECT_THROW(LoadFeatureNet("/nonexistent/model.pt"), std::runtime_error);
+  FeatureNetOptions bad;
+  bad.widths = {16};
+  EXPECT_THROW(FeatureNet{bad}, std::invalid_argument);
+}
+
+// A few steps on a tiny synthetic pair: the loss is finite and a checkpoint resumes.
+TEST(FeatureTraining, RunsCheckpointsAndResumes) {
+  FeatureTrainingPair p;
+  const int s = 32;
+  p.normal1 = Image(s, s, 3);
+  p.mask1 = Image(s, s, 1);
+  for (int y = 0; y < s; ++y) {
+    for (int x = 0; x < s; ++x) {
+      const double a = 2.0 * (x + 0.5) / s - 1, b = 2.0 * (y + 0.5) / s - 1;
+      if (a * a + b * b > 0.9) continue;
+      p.normal1.at(x, y, 0) = a;
+      p.normal1.at(x, y, 1) = b;
+      p.normal1.at(x, y, 2) = -std::sqrt(1 - a * a - b * b);
+      p.mask1.at(x, y) = 1;
+      PixelNormalCorr c;
+      c.uv1 = c.uv2 = Vec2(x + 0.5, y + 0.5);
+      p.corrs.push_back(c);
+    }
+  }
+  p.normal2 = p.normal1;
+  p.mask2 = p.mask1;
+  const std::string dir = (std::filesystem::temp_directory_path() / "reflpose_ft_ckpt").string();
+  std::filesystem::remove_all(dir);
+  FeatureTrainOptions o;
+  o.steps = 3;
+  o.batch_pairs = 2;
+  o.corrs_per_pair = 32;
+  o.checkpoint_dir = dir;
+  o.checkpoint_every = 1;
+  o.log_every = 1;
+  o.threads = 1;
+  std::vector<std::string> lines;
+  const std::string out = dir + "/final.pt";
+  auto rep = TrainFeatureNet({p}, {p}, o, out, [&](const std::string& l) { lines.push_back(l); });
+  EXPECT_EQ(rep.steps_done, 3);
+  EXPECT_TRUE(std::isfinite(rep.last_loss));
+  EXPECT_TRUE(std::filesystem::exists(out));
+  o.steps = 5;
+  lines.clear();
+  rep = TrainFeatureNet({p}, {p}, o, out, [&](const std::string& l) { lines.push_back(l); });
+  EXPECT_EQ(rep.steps_done, 5);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_NE(lines.front().find("resumed"), std::string::npos);
+  EXPECT_GE(FeaturePrecisionAt3px(out, {p}, false, 1, 1), 0.0);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace reflpose

@@ -1,0 +1,324 @@
+#include "reflpose/nn/feature_training.h"
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <stdexcept>
+
+#include "reflpose/nn/feature_net.h"
+
+namespace reflpose {
+namespace {
+
+namespace F = torch::nn::functional;
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+
+uint64_t Mix(uint64_t a, uint64_t b) {
+  uint64_t z = a * 0x9E3779B97F4A7C15ull + b + 0x632BE59BD9B4E019ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+struct PairTensors {
+  torch::Tensor n1, n2, m1, m2;  // 3xHxW, 1xHxW
+  torch::Tensor uv;              // N x 4 (u1, v1, u2, v2) [px]
+};
+
+torch::Tensor ImageToTensor(const Image& im, int channels) {
+  torch::Tensor t = torch::zeros({channels, im.height, im.width});
+  auto a = t.accessor<float, 3>();
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x)
+      for (int c = 0; c < channels; ++c) a[c][y][x] = im.at(x, y, std::min(c, im.channels - 1));
+  return t;
+}
+
+PairTensors ToTensors(const FeatureTrainingPair& p) {
+  if (p.normal1.width != p.normal2.width || p.normal1.height != p.normal2.height ||
+      p.mask1.width != p.normal1.width || p.mask2.width != p.normal2.width) {
+    throw std::runtime_error("training pair: normal maps and masks must share one size");
+  }
+  if (p.normal1.width % 8 != 0 || p.normal1.height % 8 != 0) {
+    throw std::runtime_error("training pair: image size must be divisible by 8");
+  }
+  PairTensors t;
+  t.n1 = ImageToTensor(p.normal1, 3);
+  t.n2 = ImageToTensor(p.normal2, 3);
+  t.m1 = ImageToTensor(p.mask1, 1);
+  t.m2 = ImageToTensor(p.mask2, 1);
+  t.uv = torch::zeros({static_cast<int64_t>(p.corrs.size()), 4});
+  auto a = t.uv.accessor<float, 2>();
+  for (size_t i = 0; i < p.corrs.size(); ++i) {
+    a[i][0] = p.corrs[i].uv1.x();
+    a[i][1] = p.corrs[i].uv1.y();
+    a[i][2] = p.corrs[i].uv2.x();
+    a[i][3] = p.corrs[i].uv2.y();
+  }
+  return t;
+}
+
+// Random GBR distortion n' = Norm(G^-T n) and Gaussian tangent noise, masked.
+torch::Tensor Distort(const torch::Tensor& n, const torch::Tensor& m, std::mt19937_64& rng,
+                      const FeatureTrainOptions& o, bool gbr) {
+  std::normal_distribution<double> nd(0.0, 1.0);
+  torch::Tensor x = n.clone();
+  if (gbr) {
+    const double mu = o.gbr_sigma * nd(rng), nu = o.gbr_sigma * nd(rng);
+    const double lam = std::exp(o.log_lambda_sigma * nd(rng));
+    auto nz = x[2];
+    x = torch::stack({x[0] - (mu / lam) * nz, x[1] - (nu / lam) * nz, nz / lam});
+  }
+  if (o.normal_noise_deg > 0.0) {
+    x = F::normalize(x, F::NormalizeFuncOptions().dim(0).eps(1e-8));
+    x = x + (o.normal_noise_deg * M_PI / 180.0) * torch::randn_like(x);
+  }
+  x = F::normalize(x, F::NormalizeFuncOptions().dim(0).eps(1e-8));
+  return x * (m > 0.5).to(torch::kFloat);
+}
+
+// In-plane rotation by alpha and scale s about the image centre: output pixel
+// p = c + s R(alpha) (p_in - c); normals rotate by Rz(alpha).
+struct Warp {
+  double alpha = 0.0, scale = 1.0;
+};
+
+void ApplyWarp(const Warp& w, torch::Tensor* n, torch::Tensor* m) {
+  const double c = std::cos(w.alpha), s = std::sin(w.alpha);
+  const int64_t H = n->size(1), W = n->size(2);
+  torch::Tensor theta = torch::tensor({{c / w.scale, s / w.scale, 0.0}, {-s / w.scale, c / w.scale, 0.0}},
+                                      torch::kFloat).unsqueeze(0);
+  torch::Tensor grid = F::affine_grid(theta, {1, 1, H, W}, false);
+  auto gs = F::GridSampleFuncOptions().mode(torch::kBilinear).padding_mode(torch::kZeros).align_corners(false);
+  torch::Tensor nn = F::grid_sample(n->unsqueeze(0), grid, gs).squeeze(0);
+  torch::Tensor mm = F::grid_sample(m->unsqueeze(0), grid, gs).squeeze(0);
+  // Rotate the normals' x-y by alpha (same rotation as the image plane).
+  torch::Tensor rx = c * nn[0] - s * nn[1], ry = s * nn[0] + c * nn[1];
+  nn = F::normalize(torch::stack({rx, ry, nn[2]}), F::NormalizeFuncOptions().dim(0).eps(1e-8));
+  *m = (mm > 0.5).to(torch::kFloat);
+  *n = nn * *m;
+}
+
+torch::Tensor WarpPoints(const Warp& w, const torch::Tensor& uv, double cx, double cy) {
+  const double c = std::cos(w.alpha), s = std::sin(w.alpha);
+  torch::Tensor x = uv.select(1, 0) - cx, y = uv.select(1, 1) - cy;
+  return torch::stack({cx + w.scale * (c * x - s * y), cy + w.scale * (s * x + c * y)}, 1);
+}
+
+// Bilinear features at pixel positions (N x 2, [px], centres at +0.5) -> N x D.
+torch::Tensor SampleFeatures(const torch::Tensor& f, const torch::Tensor& uv) {
+  const int64_t H = f.size(1), W = f.size(2);
+  torch::Tensor g = torch::stack({uv.select(1, 0) * (2.0 / W) - 1.0, uv.select(1, 1) * (2.0 / H) - 1.0}, 1);
+  g = g.view({1, 1, -1, 2});
+  auto gs = F::GridSampleFuncOptions().mode(torch::kBilinear).padding_mode(torch::kBorder).align_corners(false);
+  return F::grid_sample(f.unsqueeze(0), g, gs).view({f.size(0), -1}).t();
+}
+
+torch::Tensor MaskAt(const torch::Tensor& m, const torch::Tensor& uv) {
+  const int64_t H = m.size(1), W = m.size(2);
+  torch::Tensor x = uv.select(1, 0).floor().to(torch::kLong), y = uv.select(1, 1).floor().to(torch::kLong);
+  torch::Tensor inside = (x >= 0) & (x < W) & (y >= 0) & (y < H);
+  x = x.clamp(0, W - 1);
+  y = y.clamp(0, H - 1);
+  return inside & (m[0].index({y, x}) > 0.5);
+}
+
+struct Sample {
+  torch::Tensor in1, in2;    // 3xHxW network inputs
+  torch::Tensor uv1, uv2;    // K x 2
+};
+
+// One augmented training sample; empty tensors when too few correspondences survive.
+Sample MakeSample(const PairTensors& p, std::mt19937_64& rng, const FeatureTrainOptions& o, bool augment, int k) {
+  Sample s;
+  torch::Tensor n1 = p.n1, n2 = p.n2, m1 = p.m1, m2 = p.m2;
+  n1 = Distort(n1, m1, rng, o, augment && o.gbr_augmentation);
+  n2 = Distort(n2, m2, rng, o, augment && o.gbr_augmentation);
+  torch::Tensor uv1 = p.uv.narrow(1, 0, 2), uv2 = p.uv.narrow(1, 2, 2);
+  const double cx = 0.5 * n1.size(2), cy = 0.5 * n1.size(1);
+  if (augment && o.rotation_scale_augmentation) {
+    std::uniform_real_distribution<double> ua(-M_PI, M_PI), us(o.scale_min, o.scale_max);
+    const Warp w1{ua(rng), us(rng)}, w2{ua(rng), us(rng)};
+    ApplyWarp(w1, &n1, &m1);
+    ApplyWarp(w2, &n2, &m2);
+    uv1 = WarpPoints(w1, uv1, cx, cy);
+    uv2 = WarpPoints(w2, uv2, cx, cy);
+  }
+  torch::Tensor ok = (MaskAt(m1, uv1) & MaskAt(m2, uv2)).nonzero().view(-1);
+  if (ok.numel() < 16) return s;
+  std::vector<int64_t> idx(ok.data_ptr<int64_t>(), ok.data_ptr<int64_t>() + ok.numel());
+  std::shuffle(idx.begin(), idx.end(), rng);
+  if (static_cast<int>(idx.size()) > k) idx.resize(k);
+  torch::Tensor sel = torch::tensor(idx, torch::kLong);
+  s.in1 = n1;
+  s.in2 = n2;
+  s.uv1 = uv1.index_select(0, sel);
+  s.uv2 = uv2.index_select(0, sel);
+  return s;
+}
+
+torch::Tensor InfoNce(const torch::Tensor& f1, const torch::Tensor& f2, double temperature) {
+  torch::Tensor logits = torch::matmul(f1, f2.t()) / temperature;
+  torch::Tensor target = torch::arange(f1.size(0), torch::kLong);
+  return 0.5 * (F::cross_entropy(logits, target) + F::cross_entropy(logits.t(), target));
+}
+
+double PrecisionAt3px(FeatureNet& net, const std::vector<PairTensors>& pairs, const FeatureTrainOptions& o,
+                      bool distort, uint64_t seed) {
+  torch::NoGradGuard ng;
+  net->eval();
+  int64_t good = 0, total = 0;
+  for (size_t i = 0; i < pairs.size(); ++i) {
+    std::mt19937_64 rng(Mix(seed, i));
+    FeatureTrainOptions vo = o;
+    vo.normal_noise_deg = distort ? 3.0 : 0.0;
+    Sample s = MakeSample(pairs[i], rng, vo, /*augment=*/false, 200);
+    if (!s.in1.defined()) continue;
+    if (distort) {  // the acceptance condition: random GBR on both views, 3 deg noise
+      s.in1 = Distort(pairs[i].n1, pairs[i].m1, rng, vo, true);
+      s.in2 = Distort(pairs[i].n2, pairs[i].m2, rng, vo, true);
+    }
+    torch::Tensor f = net->forward(torch::stack({s.in1, s.in2}));
+    torch::Tensor q = SampleFeatures(f[0], s.uv1);  // K x D
+    torch::Tensor m2 = pairs[i].m2[0] > 0.5;
+    torch::Tensor pix = m2.nonzero();                 // M x 2 (y, x)
+    torch::Tensor f2 = f[1].view({f.size(1), -1}).t().index_select(0, pix.select(1, 0) * m2.size(1) + pix.select(1, 1));
+    torch::Tensor best = torch::matmul(q, f2.t()).argmax(1);
+    torch::Tensor xy = pix.index_select(0, best).to(torch::kFloat).flip(1) + 0.5;  // (x, y) centres
+    torch::Tensor d = (xy - s.uv2).norm(2, 1);
+    good += (d <= 3.0).sum().item<int64_t>();
+    total += d.size(0);
+  }
+  net->train();
+  return total ? static_cast<double>(good) / total : 0.0;
+}
+
+}  // namespace
+
+std::string FeatureTrainOptions::Check() const {
+  if (steps < 1 || batch_pairs < 1 || corrs_per_pair < 16) return "steps >= 1, batch_pairs >= 1, corrs_per_pair >= 16";
+  if (!(learning_rate > 0) || !(temperature > 0)) return "learning_rate and temperature must be > 0";
+  if (!(scale_min > 0 && scale_min <= scale_max)) return "need 0 < scale_min <= scale_max";
+  if (threads < 1) return "threads must be >= 1";
+  return "";
+}
+
+double FeaturePrecisionAt3px(const std::string& model_path, const std::vector<FeatureTrainingPair>& pairs,
+                             bool distort, uint64_t seed, int threads) {
+  torch::set_num_threads(threads);
+  FeatureNet net = LoadFeatureNet(model_path);
+  std::vector<PairTensors> t;
+  for (const auto& p : pairs) t.push_back(ToTensors(p));
+  return PrecisionAt3px(net, t, FeatureTrainOptions{}, distort, seed);
+}
+
+FeatureTrainReport TrainFeatureNet(const std::vector<FeatureTrainingPair>& train,
+                                   const std::vector<FeatureTrainingPair>& val,
+                                   const FeatureTrainOptions& o, const std::string& out_model,
+                                   const std::function<void(const std::string&)>& log) {
+  namespace fs = std::filesystem;
+  const std::string bad = o.Check();
+  if (!bad.empty()) throw std::runtime_error("invalid training options: " + bad);
+  if (train.empty()) throw std::runtime_error("no training pairs");
+  torch::set_num_threads(o.threads);
+  torch::manual_seed(o.seed);
+  std::vector<PairTensors> tr, va;
+  for (const auto& p : train) tr.push_back(ToTensors(p));
+  for (const auto& p : val) va.push_back(ToTensors(p));
+
+  FeatureNet net(FeatureNetOptions{});
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(o.learning_rate));
+  int step = 0;
+  const fs::path ck(o.checkpoint_dir);
+  if (!o.checkpoint_dir.empty()) {
+    fs::create_directories(ck);
+    if (fs::exists(ck / "state.json")) {
+      std::ifstream in(ck / "state.json");
+      step = nlohmann::json::parse(in).at("step").get<int>();
+      torch::load(net, (ck / "model.pt").string());
+      torch::load(opt, (ck / "optim.pt").string());
+      log("resumed from " + (ck / "state.json").string() + " at step " + std::to_string(step));
+    }
+  }
+  auto save_checkpoint = [&]() {
+    if (o.checkpoint_dir.empty()) return;
+    torch::save(net, (ck / "model.pt").string());
+    torch::save(opt, (ck / "optim.pt").string());
+    std::ofstream(ck / "state.json") << nlohmann::json{{"step", step}}.dump() << "\n";
+  };
+  g_stop = false;
+  auto old_int = std::signal(SIGINT, OnSignal);
+  auto old_term = std::signal(SIGTERM, OnSignal);
+
+  FeatureTrainReport rep;
+  const auto t0 = std::chrono::steady_clock::now();
+  const int start = step;
+  double window = 0.0;
+  int window_n = 0;
+  net->train();
+  while (step < o.steps && !g_stop) {
+    std::mt19937_64 rng(Mix(o.seed, step));
+    torch::manual_seed(Mix(o.seed, step) & 0x7fffffff);
+    std::vector<Sample> batch;
+    std::uniform_int_distribution<size_t> pick(0, tr.size() - 1);
+    for (int tries = 0; static_cast<int>(batch.size()) < o.batch_pairs && tries < 4 * o.batch_pairs; ++tries) {
+      Sample s = MakeSample(tr[pick(rng)], rng, o, /*augment=*/true, o.corrs_per_pair);
+      if (s.in1.defined()) batch.push_back(std::move(s));
+    }
+    if (batch.empty()) throw std::runtime_error("no training pair has >= 16 usable correspondences");
+    std::vector<torch::Tensor> ins;
+    for (auto& s : batch) ins.push_back(s.in1);
+    for (auto& s : batch) ins.push_back(s.in2);
+    torch::Tensor f = net->forward(torch::stack(ins));
+    torch::Tensor loss = torch::zeros({});
+    const int64_t b = static_cast<int64_t>(batch.size());
+    for (int64_t i = 0; i < b; ++i) {
+      loss = loss + InfoNce(SampleFeatures(f[i], batch[i].uv1), SampleFeatures(f[b + i], batch[i].uv2), o.temperature);
+    }
+    loss = loss / static_cast<double>(b);
+    opt.zero_grad();
+    loss.backward();
+    opt.step();
+    ++step;
+    window += loss.item<double>();
+    ++window_n;
+    if (step % o.log_every == 0 || step == o.steps) {
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double rate = (step - start) / std::max(el, 1e-9);
+      char line[256];
+      std::snprintf(line, sizeof line, "step %6d/%d  loss %.4f  %.2f steps/s  elapsed %.0f s  ETA %.0f s", step,
+                    o.steps, window / window_n, rate, el, (o.steps - step) / std::max(rate, 1e-9));
+      log(line);
+      rep.last_loss = window / window_n;
+      window = 0.0;
+      window_n = 0;
+    }
+    if (step % o.checkpoint_every == 0) save_checkpoint();
+    if (!va.empty() && o.val_every > 0 && step % o.val_every == 0) {
+      char line[128];
+      std::snprintf(line, sizeof line, "val step %d: precision@3px (GBR + 3 deg) %.4f", step,
+                    PrecisionAt3px(net, va, o, true, 99));
+      log(line);
+    }
+  }
+  std::signal(SIGINT, old_int);
+  std::signal(SIGTERM, old_term);
+  rep.interrupted = g_stop;
+  save_checkpoint();
+  rep.steps_done = step;
+  if (!va.empty()) rep.val_precision = PrecisionAt3px(net, va, o, true, 99);
+  if (!rep.interrupted) {
+    net->eval();
+    SaveFeatureNet(net, out_model);
+  }
+  rep.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
+}  // namespace reflpose
