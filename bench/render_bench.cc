@@ -5,7 +5,9 @@
 //   BM_MeshPairs256/bunny : glmark2-data's bunny (69.7k triangles), if installed.
 //   BM_*Cached            : views drawn from 8 fixed rotations, so RMs come from the cache.
 //   BM_WritePair128       : writing one pair directory (EXR/PNG/JSON) to /tmp.
-// Run: build-render/render_bench [--benchmark_min_time=2]
+// Run: build-render/bench/render_bench [--benchmark_min_time=3]. "CPU" is the main
+// thread's only; run it under /usr/bin/time for the process's CPU seconds, and report
+// `uptime` beside every figure (the machine is shared). Figures: docs/render.md.
 #include <benchmark/benchmark.h>
 
 #include <filesystem>

@@ -21,6 +21,7 @@ void RegisterBenchCommand(CLI::App& app);
 void RegisterDemoCommand(CLI::App& app);
 void RegisterCompareCommand(CLI::App& app);
 void RegisterTrainCommand(CLI::App& app);
+void RegisterMatchCommand(CLI::App& app);
 void RegisterRenderCommand(CLI::App& app);   // render_command.cc (render module)
 void RegisterDatasetCommand(CLI::App& app);  // dataset_command.cc (render module)
 

@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   reflpose::cli::RegisterDemoCommand(app);
   reflpose::cli::RegisterCompareCommand(app);
   reflpose::cli::RegisterTrainCommand(app);
+  reflpose::cli::RegisterMatchCommand(app);
   reflpose::cli::RegisterRenderCommand(app);
   reflpose::cli::RegisterDatasetCommand(app);
   try {

@@ -10,6 +10,8 @@ namespace reflpose {
 using Vec2 = Eigen::Vector2d;
 using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
+// Row-major float matrix: one descriptor (or position) per row.
+using FeatureMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 // One pixel correspondence with its 3D (normal) correspondence: the same surface point
 // seen in both views. Pixels in the orthographic image frame (u right, v down, origin at

@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
+#include "reflpose/core/types.h"
+
 namespace reflpose {
 
-// One descriptor (or position) per row.
-using FeatureMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 enum class MatchFilter {
   kCandidateSpread,  // every candidate with sim >= spread_fraction * best lies within

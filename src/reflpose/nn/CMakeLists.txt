@@ -1,5 +1,5 @@
 reflpose_module(nn
-  SOURCES feature_net.cc feature_training.cc
+  SOURCES feature_net.cc feature_training.cc feature_extractor.cc
   DEPS reflpose_core ${TORCH_LIBRARIES} nlohmann_json::nlohmann_json)
 
 reflpose_test(nn_test

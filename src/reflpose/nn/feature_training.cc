@@ -248,7 +248,7 @@ FeatureTrainReport TrainFeatureNet(const std::vector<FeatureTrainingPair>& train
   }
   auto save_checkpoint = [&]() {
     if (o.checkpoint_dir.empty()) return;
-    torch::save(net, (ck / "model.pt").string());
+    SaveFeatureNet(net, (ck / "model.pt").string());  // loadable as a model (+ .json)
     torch::save(opt, (ck / "optim.pt").string());
     std::ofstream(ck / "state.json") << nlohmann::json{{"step", step}}.dump() << "\n";
   };

@@ -1,4 +1,8 @@
 find_package(Threads REQUIRED)
 reflpose_module(pipeline
-  SOURCES solver_study.cc training_data.cc
-  DEPS reflpose_core reflpose_solver reflpose_io reflpose_nn Threads::Threads)
+  SOURCES solver_study.cc training_data.cc matcher.cc
+  DEPS reflpose_core reflpose_solver reflpose_io reflpose_nn reflpose_rmap reflpose_match Threads::Threads)
+
+reflpose_test(pipeline_test
+  SOURCES matcher_test.cc
+  DEPS reflpose_pipeline)

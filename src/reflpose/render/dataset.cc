@@ -176,6 +176,7 @@ json RandomSceneSpec(const DatasetOptions& o, const SplitAssets& a, int index) {
                      {"rm_resolution", r.rm.resolution},
                      {"rm_brdf_samples", r.rm.brdf_samples},
                      {"rm_env_samples", r.rm.env_samples},
+                     {"rm_adaptive", r.rm.adaptive},
                      {"max_pixel_corrs", r.max_pixel_corrs},
                      {"reflection_corr_grid", r.reflection_corr_grid},
                      {"noise_sigma", r.noise_sigma},

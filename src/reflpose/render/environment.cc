@@ -14,8 +14,10 @@ Vec2 DirectionToEquirect(const Vec3& d) {
   double s = 0.5 - std::atan2(d.y(), d.x()) / (2.0 * kPi);
   if (s >= 1.0) s -= 1.0;
   if (s < 0.0) s += 1.0;
-  const double e = std::atan2(d.z(), std::hypot(d.x(), d.y()));
-  return Vec2(s, std::clamp(0.5 - e / kPi, 0.0, 1.0));
+  // Row: 0.5 - elevation / pi = polar angle / pi (one acos is cheaper than
+  // atan2(z, hypot(x, y)) in the sampling loops).
+  const double z = d.z() / std::sqrt(d.squaredNorm());
+  return Vec2(s, std::clamp(std::acos(std::clamp(z, -1.0, 1.0)) / kPi, 0.0, 1.0));
 }
 
 Vec3 EquirectToDirection(double s, double t) {

@@ -169,20 +169,23 @@ TEST(Physics, RmLookupMatchesBruteForceLambert) {
 }
 
 TEST(Physics, RmLookupMatchesBruteForceRoughConductor) {
-  // Noise-limited: 64+64 samples give p95 ~3% here, 256+256 ~0.5%. (Sharper lobes are
-  // covered by the mirror test: the texel-sum reference is too coarse for them.)
+  // Noise-limited: at a nominal 128^2 grid with 256+256 samples the adaptive budget uses a
+  // 50^2 grid with 1678+1678 samples (p95 ~0.2%). At the dataset's 96^2, 32+32 it is
+  // 50^2, 118+118: p95 ~1%, max ~2.2% (docs/render.md). Lobes with alpha < 0.01 are
+  // covered by the mirror test: the texel-sum reference is too coarse for them.
   CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.4), "conductor r=0.4", 0.02, 0.02, 256);
 }
 
-TEST(Physics, TmpProduction) {
-  CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.4), "P conductor r=0.4", 1, 1, 32, 96);
-  DielectricOptions d;
-  d.color = Vec3(0.6, 0.1, 0.1);
-  d.roughness = 0.3;
-  CheckRmAgainstBruteForce(DielectricBrdf(d), "P dielectric r=0.3", 1, 1, 32, 96);
-  CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.2), "P conductor r=0.2", 1, 1, 32, 96);
-  CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.6), "P conductor r=0.6", 1, 1, 32, 96);
-  CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.2), "conductor r=0.2 256", 1, 1, 256, 128);
+TEST(Physics, RmLookupMatchesBruteForceGlossyConductor) {
+  // alpha = 0.04 (lobe ~3 deg): resolution-limited; passes thanks to bicubic lookups.
+  CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.2), "conductor r=0.2", 0.02, 0.02, 256);
+}
+
+TEST(Physics, RmLookupMatchesBruteForceAtDatasetSettings) {
+  // The dataset's default RM settings (96^2, 32+32, adaptive budget -> 32^2 grid, 288+288
+  // samples for this rough lobe), not test-only sample counts.
+  CheckRmAgainstBruteForce(ConductorBrdf(Vec3(0.95, 0.64, 0.54), 0.6), "conductor r=0.6 dataset settings", 0.02,
+                           0.02, 32, 96);
 }
 
 TEST(Physics, RmLookupMatchesBruteForceDielectric) {

@@ -118,14 +118,16 @@ ReflectanceMap ReflectanceMap::Compute(const EnvironmentMap& env, const Brdf& br
   rm.layout_ = options.grid_layout;
   const bool refl = options.grid_layout == RmLayout::kReflection;
   env.Irradiance(Vec3(0, 0, 1));  // build the irradiance table before going parallel
-  const double r_max = 1.0 + 7.0 / s;  // fill rings of texels beyond the rim for bicubic lookups
+  // Integrate the disk and one ring of texels beyond the rim; further rings (read by
+  // bicubic lookups near the rim) copy the computed texel nearest to their rim point.
+  const double r_int = 1.0 + 2.0 / s, r_max = 1.0 + 7.0 / s;
   tbb::parallel_for(tbb::blocked_range<int>(0, s), [&](const tbb::blocked_range<int>& rows) {
     for (int i = rows.begin(); i < rows.end(); ++i) {
       Rng rng(MixSeed(options.seed, uint64_t(i)));
       for (int j = 0; j < s; ++j) {
         Vec2 ab = DiskOfPixel(i, j, s);
         const double r = ab.norm();
-        if (r > r_max) continue;
+        if (r > r_int) continue;
         if (r > 0.9999) ab *= 0.9999 / r;  // beyond the rim: the rim's value
         const Vec3 n = refl ? ReflectInverse(ReflectionFromDisk(ab.x(), ab.y())) : NormalFromDisk(ab.x(), ab.y());
         const Vec3 e = IntegrateAt(env, brdf, R, n, options.brdf_samples, options.env_samples, rng);
@@ -133,6 +135,16 @@ ReflectanceMap ReflectanceMap::Compute(const EnvironmentMap& env, const Brdf& br
       }
     }
   });
+  for (int i = 0; i < s; ++i)
+    for (int j = 0; j < s; ++j) {
+      const Vec2 ab = DiskOfPixel(i, j, s);
+      const double r = ab.norm();
+      if (r <= r_int || r > r_max) continue;
+      // Nearest texel centre to the rim point ab / r: within sqrt(2) / s of it, so computed.
+      const Vec2 xy = PixelOfDisk(ab / r, s);
+      const int jj = std::clamp(int(std::lround(xy.x())), 0, s - 1), ii = std::clamp(int(std::lround(xy.y())), 0, s - 1);
+      for (int k = 0; k < 3; ++k) rm.grid_.at(j, i, k) = rm.grid_.at(jj, ii, k);
+    }
   return rm;
 }
 
@@ -141,14 +153,14 @@ Vec3 ReflectanceMap::Lookup(const Vec3& n_in) const {
   const double len = n_in.norm();
   if (!(len > 0)) return Vec3::Zero();
   double a = n_in.x() / len, b = n_in.y() / len;
-  const double r = std::hypot(a, b);
+  const double r = std::sqrt(a * a + b * b);  // |a|, |b| <= 1: no overflow, cheaper than hypot
   if (r > 1.0 || n_in.z() > 0) {  // back-facing: clamp to the rim
     a /= std::max(r, 1e-12);
     b /= std::max(r, 1e-12);
   }
   if (layout_ == RmLayout::kReflection) {
     // Normal at angle alpha from omega_o -> radius 2 alpha / pi, same azimuth.
-    const double rr = std::hypot(a, b);
+    const double rr = std::sqrt(a * a + b * b);
     const double alpha = std::atan2(rr, std::max(0.0, -n_in.z() / len));
     const double scale = rr > 1e-12 ? (2.0 * alpha / kPi) / rr : 2.0 / kPi;
     a *= scale;

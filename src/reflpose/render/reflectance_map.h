@@ -37,8 +37,8 @@ struct ReflectanceMapOptions {
   // (at most max_sample_factor), for about the same cost and less noise.
   bool adaptive = true;
   int min_resolution = 32;         // smallest adaptive grid side [texels]
-  double texels_per_alpha = 12.0;  // grid side x alpha
-  double max_sample_factor = 8.0;  // cap on the per-texel sample multiplier
+  double texels_per_alpha = 8.0;   // grid side x alpha
+  double max_sample_factor = 16.0; // cap on the per-texel sample multiplier
   void Check() const;      // throws on invalid values
 };
 

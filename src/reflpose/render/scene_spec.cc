@@ -263,6 +263,10 @@ RenderOptions OptionsFromSpec(const json& o) {
   r.rm.resolution = Int(o, "rm_resolution", r.rm.resolution, "options");
   r.rm.brdf_samples = Int(o, "rm_brdf_samples", r.rm.brdf_samples, "options");
   r.rm.env_samples = Int(o, "rm_env_samples", r.rm.env_samples, "options");
+  if (o.contains("rm_adaptive")) {
+    if (!o["rm_adaptive"].is_boolean()) Fail("options.rm_adaptive must be true or false");
+    r.rm.adaptive = o["rm_adaptive"].get<bool>();
+  }
   const std::string shading = Str(o, "shading", "rm", "options");
   if (shading == "rm") r.shading = ShadingMode::kReflectanceMap;
   else if (shading == "occlusion") r.shading = ShadingMode::kOcclusion;

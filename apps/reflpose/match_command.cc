@@ -1,0 +1,97 @@
+// `reflpose match --image1 I1 --mask1 M1 --normal1 N1 --image2 ... --out corrs.json
+// [--viz matches.png]`: correspondences from given normal maps (ground truth or any
+// external estimator), written as the corrs.json that `reflpose solve` reads.
+#include <cstdio>
+#include <memory>
+
+#include "commands.h"
+#include "reflpose/io/corrs_io.h"
+#include "reflpose/io/image_io.h"
+#include "reflpose/io/match_viz.h"
+#include "reflpose/pipeline/matcher.h"
+#include "reflpose/solver/two_step.h"
+
+#ifndef REFLPOSE_SOURCE_DIR
+#define REFLPOSE_SOURCE_DIR "."
+#endif
+
+namespace reflpose::cli {
+namespace {
+
+struct MatchArgs {
+  std::string image1, mask1, normal1, image2, mask2, normal2, out, viz;
+  std::string model_normal = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr.pt";
+  std::string model_rmap;
+  int work_size = 128, threads = 2;
+  bool force = false;
+};
+
+ViewInput ReadView(const std::string& image, const std::string& mask, const std::string& normal) {
+  ViewInput v;
+  v.image = ReadImageLinear(image);
+  v.mask = ReadMask(mask);
+  v.normals = ReadExr(normal);
+  return v;
+}
+
+void RunMatch(const MatchArgs& a) {
+  CheckOutputFile(a.out, a.force);
+  if (!a.viz.empty()) CheckOutputFile(a.viz, a.force);
+  const ViewInput v1 = ReadView(a.image1, a.mask1, a.normal1);
+  const ViewInput v2 = ReadView(a.image2, a.mask2, a.normal2);
+  MatchPipelineOptions o;
+  o.work_size = a.work_size;
+  o.normal_model = a.model_normal;
+  o.rmap_model = a.model_rmap;
+  o.threads = a.threads;
+  MatchResult r;
+  try {
+    r = MatchViews(v1, v2, o);
+  } catch (const std::invalid_argument& e) {
+    throw CommandError(e.what());
+  }
+  CorrespondenceFile f;
+  f.corrs = r.corrs;
+  f.principal_point = Vec2(0.5 * v1.image.width, 0.5 * v1.image.height);
+  WriteCorrespondenceFile(f, a.out);
+  std::printf("crop %.0f ms, RMs %.0f ms, features %.0f ms, matching %.0f ms: %zu pixel+3D, %zu reflection correspondences\n",
+              1e3 * r.time_crop_s, 1e3 * r.time_rm_s, 1e3 * r.time_features_s, 1e3 * r.time_match_s,
+              r.corrs.pixel_normal.size(), r.corrs.reflection.size());
+  if (!r.note.empty()) std::printf("note: %s\n", r.note.c_str());
+  if (!a.viz.empty()) {
+    // Colour by the consensus of step 1 of the solver (pixel + 3D inliers).
+    std::vector<char> inl;
+    if (r.corrs.pixel_normal.size() >= 4) {
+      const SolverReport s = SolveRelativePose(r.corrs, SolverOptions{});
+      if (s.step1_ok) inl = s.pixel_normal_inliers;
+    }
+    MatchPanel pn{r.crop_normals1, r.crop_normals2, true, r.px1, r.px2, inl, "normal maps: pixel + 3D matches"};
+    MatchPanel rm{r.rm1.rgb, r.rm2.rgb, false, r.rm_px1, r.rm_px2, {}, "reflectance maps (reflection layout): reflection matches"};
+    WriteMatchesPng({pn, rm}, a.viz);
+    std::printf("wrote %s\n", a.viz.c_str());
+  }
+  std::printf("wrote %s\n", a.out.c_str());
+}
+
+}  // namespace
+
+void RegisterMatchCommand(CLI::App& app) {
+  auto a = std::make_shared<MatchArgs>();
+  CLI::App* sub = app.add_subcommand("match", "Correspondences from two views' images, masks and normal maps");
+  sub->add_option("--image1", a->image1, "view-1 image (EXR/HDR linear, PNG/JPEG sRGB)")->required();
+  sub->add_option("--mask1", a->mask1, "view-1 mask (PNG, object > 127)")->required();
+  sub->add_option("--normal1", a->normal1, "view-1 normal map (EXR, xyz as RGB, camera frame)")->required();
+  sub->add_option("--image2", a->image2, "view-2 image")->required();
+  sub->add_option("--mask2", a->mask2, "view-2 mask")->required();
+  sub->add_option("--normal2", a->normal2, "view-2 normal map")->required();
+  sub->add_option("--out", a->out, "output correspondence file")->required();
+  sub->add_option("--viz", a->viz, "optional matches.png");
+  sub->add_option("--model-normal", a->model_normal, "normal-map feature extractor")->capture_default_str();
+  sub->add_option("--model-rmap", a->model_rmap, "RM feature extractor (not available yet)");
+  sub->add_option("--work-size", a->work_size, "working resolution")->capture_default_str();
+  sub->add_option("--threads", a->threads, "torch threads")->capture_default_str();
+  sub->add_flag("--force", a->force, "overwrite outputs");
+  sub->callback([a]() { RunMatch(*a); });
+}
+
+}  // namespace reflpose::cli

@@ -1,0 +1,78 @@
+#include "reflpose/io/match_viz.h"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+namespace reflpose {
+namespace {
+
+cv::Mat ToBgr(const Image& im, bool normal_map, int height) {
+  cv::Mat m(im.height, im.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  std::vector<float> lum;
+  if (!normal_map) {
+    for (int y = 0; y < im.height; ++y)
+      for (int x = 0; x < im.width; ++x) lum.push_back(im.at(x, y, 0) + im.at(x, y, 1) + im.at(x, y, 2));
+    std::sort(lum.begin(), lum.end());
+  }
+  const float white = lum.empty() ? 1.0f : std::max(1e-6f, lum[static_cast<size_t>(0.99 * (lum.size() - 1))] / 3.0f);
+  for (int y = 0; y < im.height; ++y) {
+    for (int x = 0; x < im.width; ++x) {
+      cv::Vec3b& px = m.at<cv::Vec3b>(y, x);
+      for (int c = 0; c < 3; ++c) {
+        const float v = im.at(x, y, std::min(c, im.channels - 1));
+        float t;
+        if (normal_map) {
+          t = (v == 0.0f && im.at(x, y, 0) == 0.0f && im.at(x, y, 1) == 0.0f) ? 0.0f : 0.5f * (v + 1.0f);
+        } else {
+          t = std::pow(std::clamp(v / white, 0.0f, 1.0f), 1.0f / 2.2f);
+        }
+        px[2 - c] = static_cast<unsigned char>(std::lround(255.0f * std::clamp(t, 0.0f, 1.0f)));
+      }
+    }
+  }
+  cv::Mat out;
+  cv::resize(m, out, cv::Size(std::max(1, im.width * height / std::max(1, im.height)), height), 0, 0, cv::INTER_NEAREST);
+  return out;
+}
+
+}  // namespace
+
+void WriteMatchesPng(const std::vector<MatchPanel>& panels, const std::string& path, int height, int max_lines) {
+  std::vector<cv::Mat> rows;
+  for (const MatchPanel& p : panels) {
+    const cv::Mat l = ToBgr(p.left, p.normal_map, height), r = ToBgr(p.right, p.normal_map, height);
+    cv::Mat row(height + 24, l.cols + r.cols + 8, CV_8UC3, cv::Scalar(255, 255, 255));
+    l.copyTo(row(cv::Rect(0, 24, l.cols, height)));
+    r.copyTo(row(cv::Rect(l.cols + 8, 24, r.cols, height)));
+    const double sl = static_cast<double>(height) / p.left.height, sr = static_cast<double>(height) / p.right.height;
+    const size_t n = p.pl.size();
+    const size_t step = std::max<size_t>(1, n / std::max(1, max_lines));
+    int nin = 0;
+    for (char c : p.inlier) nin += c;
+    for (size_t i = 0; i < n; i += step) {
+      const bool known = !p.inlier.empty();
+      const cv::Scalar col = !known ? cv::Scalar(255, 200, 0) : (p.inlier[i] ? cv::Scalar(60, 200, 60) : cv::Scalar(40, 40, 230));
+      const cv::Point a(static_cast<int>(p.pl[i].x() * sl), static_cast<int>(p.pl[i].y() * sl) + 24);
+      const cv::Point b(static_cast<int>(p.pr[i].x() * sr) + l.cols + 8, static_cast<int>(p.pr[i].y() * sr) + 24);
+      cv::line(row, a, b, col, 1, cv::LINE_AA);
+      cv::circle(row, a, 2, col, -1);
+      cv::circle(row, b, 2, col, -1);
+    }
+    std::string t = p.title + "  (" + std::to_string(n) + " matches";
+    if (!p.inlier.empty()) t += ", " + std::to_string(nin) + " inliers: green, outliers: red";
+    t += ")";
+    cv::putText(row, t, {4, 17}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 1, cv::LINE_AA);
+    rows.push_back(row);
+  }
+  int w = 0, h = 0;
+  for (const auto& r : rows) { w = std::max(w, r.cols); h += r.rows; }
+  cv::Mat img(std::max(1, h), std::max(1, w), CV_8UC3, cv::Scalar(255, 255, 255));
+  int y = 0;
+  for (const auto& r : rows) { r.copyTo(img(cv::Rect(0, y, r.cols, r.rows))); y += r.rows; }
+  if (!cv::imwrite(path, img)) throw std::runtime_error(path + ": cannot write PNG");
+}
+
+}  // namespace reflpose

@@ -1,0 +1,26 @@
+// LibTorch-free interface to a trained feature extractor (for pipeline and CLI code).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "reflpose/core/image.h"
+#include "reflpose/core/types.h"
+
+namespace reflpose {
+
+class FeatureExtractor {
+ public:
+  virtual ~FeatureExtractor() = default;
+  // Loads a model written by SaveFeatureNet (path + ".json" sidecar). Throws
+  // std::runtime_error with a one-line message when missing or malformed.
+  static std::unique_ptr<FeatureExtractor> Load(const std::string& path, int threads = 2);
+  // Per-pixel unit descriptors of an H x W x C input (C = the model's input channels, H and
+  // W divisible by 8), under NoGradGuard with eval(). Returns one row per pixel where
+  // mask > 0.5, in row-major pixel order; `pixels` gets their (x + 0.5, y + 0.5) centres.
+  virtual FeatureMatrix Extract(const Image& input, const Image& mask, FeatureMatrix* pixels) = 0;
+  virtual int input_channels() const = 0;
+  virtual int dimension() const = 0;
+};
+
+}  // namespace reflpose

@@ -1,0 +1,162 @@
+#include "reflpose/pipeline/matcher.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "reflpose/nn/feature_extractor.h"
+
+namespace reflpose {
+namespace {
+
+double Since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// Bilinear sample with zero outside.
+void Bilinear(const Image& im, double x, double y, float* out) {
+  const int x0 = static_cast<int>(std::floor(x - 0.5)), y0 = static_cast<int>(std::floor(y - 0.5));
+  const double fx = x - 0.5 - x0, fy = y - 0.5 - y0;
+  for (int c = 0; c < im.channels; ++c) out[c] = 0.0f;
+  for (int dy = 0; dy <= 1; ++dy) {
+    for (int dx = 0; dx <= 1; ++dx) {
+      const int xx = x0 + dx, yy = y0 + dy;
+      if (xx < 0 || yy < 0 || xx >= im.width || yy >= im.height) continue;
+      const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
+      for (int c = 0; c < im.channels; ++c) out[c] += static_cast<float>(w * im.at(xx, yy, c));
+    }
+  }
+}
+
+}  // namespace
+
+MatchPipelineOptions::MatchPipelineOptions() {
+  normal_match.filter = MatchFilter::kCandidateSpread;
+  normal_match.spread_fraction = 0.95;
+  normal_match.spread_radius = 5.0;  // REFERENCE: 10 px at 256
+  normal_match.mutual = true;
+  normal_match.mutual_radius = 5.0;
+}
+
+void ValidateViewInput(const ViewInput& v, const std::string& name, int min_mask_pixels) {
+  auto bad = [&](const std::string& w) { throw std::invalid_argument(name + ": " + w); };
+  if (v.image.empty() || v.mask.empty() || v.normals.empty()) bad("empty image, mask or normal map");
+  if (v.mask.width != v.image.width || v.mask.height != v.image.height) {
+    bad("mask is " + std::to_string(v.mask.width) + "x" + std::to_string(v.mask.height) + " but the image is " +
+        std::to_string(v.image.width) + "x" + std::to_string(v.image.height));
+  }
+  if (v.normals.width != v.image.width || v.normals.height != v.image.height) {
+    bad("normal map is " + std::to_string(v.normals.width) + "x" + std::to_string(v.normals.height) +
+        " but the image is " + std::to_string(v.image.width) + "x" + std::to_string(v.image.height));
+  }
+  int n = 0;
+  for (int y = 0; y < v.image.height; ++y) {
+    for (int x = 0; x < v.image.width; ++x) {
+      for (int c = 0; c < v.image.channels; ++c) {
+        if (!std::isfinite(v.image.at(x, y, c))) bad("NaN or Inf pixel at (" + std::to_string(x) + ", " + std::to_string(y) + ")");
+      }
+      if (!(v.mask.at(x, y) > 0.5f)) continue;
+      ++n;
+      const Vec3 nn(v.normals.at(x, y, 0), v.normals.at(x, y, 1), v.normals.at(x, y, 2));
+      if (!nn.allFinite()) bad("non-finite normal at (" + std::to_string(x) + ", " + std::to_string(y) + ")");
+      const double len = nn.norm();
+      if (len < 0.9 || len > 1.1) {
+        bad(std::string(len < 1e-6 ? "zero" : "non-unit") + " normal (length " + std::to_string(len) + ") inside the mask at (" +
+            std::to_string(x) + ", " + std::to_string(y) + ")");
+      }
+    }
+  }
+  if (n < min_mask_pixels) bad("mask has " + std::to_string(n) + " object pixels (need at least " + std::to_string(min_mask_pixels) + ")");
+}
+
+ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop) {
+  int x0 = v.mask.width, y0 = v.mask.height, x1 = -1, y1 = -1;
+  for (int y = 0; y < v.mask.height; ++y) {
+    for (int x = 0; x < v.mask.width; ++x) {
+      if (!(v.mask.at(x, y) > 0.5f)) continue;
+      x0 = std::min(x0, x); y0 = std::min(y0, y); x1 = std::max(x1, x); y1 = std::max(y1, y);
+    }
+  }
+  if (x1 < 0) throw std::invalid_argument("empty mask");
+  const double w = x1 + 1 - x0, h = y1 + 1 - y0;
+  crop->side = std::max(w, h) * (1.0 + 2.0 * margin);
+  crop->x0 = 0.5 * (x0 + x1 + 1) - 0.5 * crop->side;
+  crop->y0 = 0.5 * (y0 + y1 + 1) - 0.5 * crop->side;
+  crop->size = size;
+  ViewInput out;
+  out.image = Image(size, size, 3);
+  out.mask = Image(size, size, 1);
+  out.normals = Image(size, size, 3);
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      const Vec2 p = crop->ToInput(Vec2(x + 0.5, y + 0.5));
+      float m[1], c[4], n[4];
+      Bilinear(v.mask, p.x(), p.y(), m);
+      if (!(m[0] > 0.5f)) continue;
+      Bilinear(v.image, p.x(), p.y(), c);
+      Bilinear(v.normals, p.x(), p.y(), n);
+      Vec3 nn(n[0], n[1], n[2]);
+      if (nn.norm() < 1e-6) continue;
+      nn.normalize();
+      out.mask.at(x, y) = 1.0f;
+      for (int k = 0; k < 3; ++k) {
+        out.image.at(x, y, k) = c[std::min(k, v.image.channels - 1)];
+        out.normals.at(x, y, k) = static_cast<float>(nn(k));
+      }
+    }
+  }
+  return out;
+}
+
+MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipelineOptions& o) {
+  if (o.work_size % 8 != 0 || o.work_size < 32) throw std::invalid_argument("work_size must be >= 32 and divisible by 8");
+  ValidateViewInput(v1, "view 1", o.min_mask_pixels);
+  ValidateViewInput(v2, "view 2", o.min_mask_pixels);
+  MatchResult r;
+  auto t = std::chrono::steady_clock::now();
+  const ViewInput c1 = CropView(v1, o.work_size, o.margin, &r.crop1);
+  const ViewInput c2 = CropView(v2, o.work_size, o.margin, &r.crop2);
+  r.crop_normals1 = c1.normals;
+  r.crop_normals2 = c2.normals;
+  r.crop_mask1 = c1.mask;
+  r.crop_mask2 = c2.mask;
+  r.time_crop_s = Since(t);
+
+  t = std::chrono::steady_clock::now();
+  r.rm1 = EstimateRm(c1.normals, c1.image, c1.mask, o.rm);
+  r.rm2 = EstimateRm(c2.normals, c2.image, c2.mask, o.rm);
+  r.time_rm_s = Since(t);
+
+  t = std::chrono::steady_clock::now();
+  auto extractor = FeatureExtractor::Load(o.normal_model, o.threads);
+  FeatureMatrix P1, P2;
+  const FeatureMatrix F1 = extractor->Extract(c1.normals, c1.mask, &P1);
+  const FeatureMatrix F2 = extractor->Extract(c2.normals, c2.mask, &P2);
+  r.time_features_s = Since(t);
+
+  t = std::chrono::steady_clock::now();
+  const std::vector<DenseMatch> m = MatchDense(F1, P1, F2, P2, o.normal_match);
+  for (const DenseMatch& d : m) {
+    const Vec2 a(P1(d.i, 0), P1(d.i, 1)), b(P2(d.j, 0), P2(d.j, 1));
+    const int ax = static_cast<int>(a.x()), ay = static_cast<int>(a.y());
+    const int bx = static_cast<int>(b.x()), by = static_cast<int>(b.y());
+    PixelNormalCorr c;
+    c.uv1 = r.crop1.ToInput(a);
+    c.uv2 = r.crop2.ToInput(b);
+    c.n1 = Vec3(c1.normals.at(ax, ay, 0), c1.normals.at(ax, ay, 1), c1.normals.at(ax, ay, 2));
+    c.n2 = Vec3(c2.normals.at(bx, by, 0), c2.normals.at(bx, by, 1), c2.normals.at(bx, by, 2));
+    r.corrs.pixel_normal.push_back(c);
+    r.px1.push_back(a);
+    r.px2.push_back(b);
+  }
+  r.time_match_s = Since(t);
+  if (o.rmap_model.empty()) {
+    r.note = "no RM feature model given: no reflection correspondences (eta will not be resolved)";
+  } else {
+    throw std::invalid_argument("RM feature matching is not implemented yet (issue 4): omit --model-rmap");
+  }
+  return r;
+}
+
+}  // namespace reflpose

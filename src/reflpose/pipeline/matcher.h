@@ -1,0 +1,64 @@
+// From two views' images, masks and normal maps to the correspondences `reflpose solve`
+// reads (paper 3.5): crop to the mask and resample at the working size, estimate each
+// view's RM, extract learned per-pixel features, match densely.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "reflpose/core/image.h"
+#include "reflpose/core/types.h"
+#include "reflpose/match/dense_match.h"
+#include "reflpose/rmap/estimate.h"
+
+namespace reflpose {
+
+struct ViewInput {
+  Image image;    // linear RGB, any size
+  Image mask;     // 1 channel, object where > 0.5
+  Image normals;  // RGB = camera-frame unit normals (possibly GBR-distorted), 0 outside
+};
+
+// Square crop around the mask: input pixel p = origin + crop_pixel * (side / size).
+struct Crop {
+  double x0 = 0.0, y0 = 0.0;  // input coordinates of the crop's top-left corner [px]
+  double side = 0.0;          // crop side in input pixels
+  int size = 0;               // working resolution [px]
+  Vec2 ToInput(const Vec2& c) const { return Vec2(x0 + c.x() * side / size, y0 + c.y() * side / size); }
+};
+
+struct MatchPipelineOptions {
+  int work_size = 128;           // working resolution (divisible by 8)
+  double margin = 0.05;          // crop margin around the mask's bounding box (REFERENCE: 5%)
+  std::string normal_model;      // normal-map feature extractor (.pt)
+  std::string rmap_model;        // RM feature extractor (.pt); empty: no reflection rows
+  DenseMatchOptions normal_match;  // candidate spread 0.95 within 5 px, mutual 5 px (at 128)
+  RmEstimateOptions rm;          // RM estimation (reflection layout, 128)
+  int min_mask_pixels = 500;     // fewer object pixels is an error
+  int threads = 2;               // torch threads
+  MatchPipelineOptions();
+};
+
+struct MatchResult {
+  Correspondences corrs;                  // pixel_normal rows in input pixel coordinates
+  Crop crop1, crop2;
+  Image crop_normals1, crop_normals2;     // working-size normal maps
+  Image crop_mask1, crop_mask2;
+  RmGrid rm1, rm2;                        // estimated RMs (reflection layout)
+  std::vector<Vec2> px1, px2;             // matched pixels in crop coordinates (per row)
+  std::vector<Vec2> rm_px1, rm_px2;       // matched RM texels (per reflection row)
+  std::string note;                       // e.g. why there are no reflection rows
+  double time_crop_s = 0, time_rm_s = 0, time_features_s = 0, time_match_s = 0;  // [s]
+};
+
+// Throws std::invalid_argument with a one-line reason: sizes differ between image, mask
+// and normals, mask under min_mask_pixels, NaN/Inf pixels, zero or non-unit normals inside
+// the mask (|n| outside [0.9, 1.1]).
+void ValidateViewInput(const ViewInput& v, const std::string& name, int min_mask_pixels);
+
+// Crops and resamples a view (bilinear; normals renormalised; mask thresholded at 0.5).
+ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop);
+
+MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipelineOptions& options);
+
+}  // namespace reflpose

@@ -1,0 +1,101 @@
+#include "reflpose/pipeline/matcher.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "reflpose/nn/feature_net.h"
+
+namespace reflpose {
+namespace {
+
+ViewInput Sphere(int w, int h, double cx, double cy, double r) {
+  ViewInput v;
+  v.image = Image(w, h, 3);
+  v.mask = Image(w, h, 1);
+  v.normals = Image(w, h, 3);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const double a = (x + 0.5 - cx) / r, b = (y + 0.5 - cy) / r;
+      if (a * a + b * b > 0.95) continue;
+      const double z = -std::sqrt(1 - a * a - b * b);
+      v.mask.at(x, y) = 1;
+      v.normals.at(x, y, 0) = a;
+      v.normals.at(x, y, 1) = b;
+      v.normals.at(x, y, 2) = z;
+      for (int c = 0; c < 3; ++c) v.image.at(x, y, c) = 0.5 + 0.3 * a - 0.2 * z;
+    }
+  }
+  return v;
+}
+
+class Matcher : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    model_ = (std::filesystem::temp_directory_path() / "reflpose_matcher_test.pt").string();
+    torch::manual_seed(1);
+    FeatureNet net(FeatureNetOptions{});
+    SaveFeatureNet(net, model_);
+  }
+  void TearDown() override {
+    std::filesystem::remove(model_);
+    std::filesystem::remove(model_ + ".json");
+  }
+  std::string model_;
+};
+
+TEST_F(Matcher, CropMapsBackToInputPixels) {
+  const ViewInput v = Sphere(300, 200, 170.0, 90.0, 60.0);
+  Crop c;
+  const ViewInput cv = CropView(v, 128, 0.05, &c);
+  EXPECT_NEAR(c.side, 2 * 60 * std::sqrt(0.95) * 1.1, 3.0);
+  // The crop centre lands on the sphere centre, and normals are preserved.
+  const Vec2 centre = c.ToInput(Vec2(64, 64));
+  EXPECT_NEAR(centre.x(), 170.0, 1.0);
+  EXPECT_NEAR(centre.y(), 90.0, 1.0);
+  EXPECT_NEAR(cv.normals.at(64, 64, 2), -1.0, 1e-3);
+}
+
+TEST_F(Matcher, RunsEndToEndOnIdenticalViews) {
+  const ViewInput v = Sphere(160, 160, 80, 80, 60);
+  MatchPipelineOptions o;
+  o.normal_model = model_;
+  o.threads = 1;
+  const MatchResult r = MatchViews(v, v, o);
+  EXPECT_EQ(r.rm1.size(), 128);
+  EXPECT_TRUE(r.corrs.reflection.empty());
+  EXPECT_FALSE(r.note.empty());
+  // Identical inputs: every match that survives is at the same place in both views.
+  for (const auto& c : r.corrs.pixel_normal) EXPECT_LT((c.uv1 - c.uv2).norm(), 6.0);
+}
+
+TEST_F(Matcher, BadInputs) {
+  const ViewInput good = Sphere(100, 100, 50, 50, 40);
+  MatchPipelineOptions o;
+  o.normal_model = model_;
+  ViewInput bad = good;
+  bad.mask = Image(99, 100, 1);
+  EXPECT_THROW(MatchViews(bad, good, o), std::invalid_argument);
+  bad = good;
+  for (float& m : bad.mask.data) m = 0.0f;
+  EXPECT_THROW(MatchViews(good, bad, o), std::invalid_argument);
+  bad = good;
+  bad.normals.at(50, 50, 0) = bad.normals.at(50, 50, 1) = bad.normals.at(50, 50, 2) = 0.0f;
+  try {
+    MatchViews(bad, good, o);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("zero normal"), std::string::npos) << e.what();
+  }
+  bad = good;
+  bad.normals.at(50, 50, 2) = -3.0f;
+  EXPECT_THROW(MatchViews(bad, good, o), std::invalid_argument);
+  bad = good;
+  bad.image.at(3, 3, 1) = std::nanf("");
+  EXPECT_THROW(MatchViews(bad, good, o), std::invalid_argument);
+  o.normal_model = "/nonexistent.pt";
+  EXPECT_THROW(MatchViews(good, good, o), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace reflpose
