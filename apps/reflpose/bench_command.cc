@@ -6,6 +6,7 @@
 #include "commands.h"
 #include "reflpose/io/json_util.h"
 #include "reflpose/io/plot.h"
+#include "reflpose/pipeline/match_bench.h"
 #include "reflpose/pipeline/solver_study.h"
 
 namespace reflpose::cli {
@@ -94,6 +95,45 @@ void RunBenchSolver(const BenchSolverArgs& a) {
   std::printf("\nwrote %s and %s\n", json_path.c_str(), png_path.c_str());
 }
 
+struct BenchMatchArgs {
+  std::string pairs, model, out;
+  int max_pairs = 0, threads = 2;
+  bool no_distort = false, no_mutual = false, force = false;
+  double spread_fraction = 0.95, noise = 3.0;
+};
+
+void RunBenchMatch(const BenchMatchArgs& a) {
+  if (!a.out.empty()) CheckOutputFile(a.out, a.force);
+  MatchBenchOptions o;
+  o.matcher.normal_model = a.model;
+  o.matcher.threads = a.threads;
+  o.matcher.normal_match.spread_fraction = a.spread_fraction;
+  o.matcher.normal_match.mutual = !a.no_mutual;
+  o.distort = !a.no_distort;
+  o.noise_deg = a.noise;
+  o.max_pairs = a.max_pairs;
+  const auto res = RunMatchBench(a.pairs, o, [](const MatchBenchPair& p, int i, int n) {
+    std::fprintf(stderr, "[%d/%d] %s: %d matches, precision %.3f, %.0f ms\n", i, n, p.name.c_str(), p.matches,
+                 p.precision, 1e3 * p.time_s);
+  });
+  double prec = 0.0, m = 0.0, t = 0.0;
+  int with = 0;
+  nlohmann::json j;
+  for (const auto& p : res) {
+    m += p.matches;
+    t += p.time_s;
+    if (p.matches) { prec += p.precision; ++with; }
+    j["pairs"].push_back({{"pair", p.name}, {"matches", p.matches}, {"correct", p.correct}, {"precision", p.precision}, {"time_s", p.time_s}});
+  }
+  const double mean_prec = with ? prec / with : 0.0;
+  std::printf("%zu pairs (GBR %s, %.1f deg noise): mean matches %.1f, mean precision (pairs with matches) %.4f, %d pairs without matches, mean features+matching %.0f ms\n",
+              res.size(), o.distort ? "on" : "off", o.noise_deg, m / res.size(), mean_prec,
+              static_cast<int>(res.size()) - with, 1e3 * t / res.size());
+  j["summary"] = {{"pairs", res.size()}, {"mean_matches", m / res.size()}, {"mean_precision", mean_prec},
+                  {"pairs_without_matches", static_cast<int>(res.size()) - with}, {"model", a.model}};
+  if (!a.out.empty()) WriteJsonFile(j, a.out);
+}
+
 }  // namespace
 
 void RegisterBenchCommand(CLI::App& app) {
@@ -110,6 +150,20 @@ void RegisterBenchCommand(CLI::App& app) {
   sub->add_option("--only", a->only, "subset: pixel-count reflection-count realistic noise outliers");
   sub->add_flag("--force", a->force, "overwrite existing outputs");
   sub->callback([a]() { RunBenchSolver(*a); });
+
+  auto m = std::make_shared<BenchMatchArgs>();
+  CLI::App* ms = bench->add_subcommand("match", "Normal-map match precision on rendered pairs (random GBR + noise on GT normals)");
+  ms->add_option("--pairs", m->pairs, "directory of pair directories (reflpose dataset output)")->required();
+  ms->add_option("--model", m->model, "normal-map feature extractor (.pt)")->required();
+  ms->add_option("--max-pairs", m->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
+  ms->add_option("--spread-fraction", m->spread_fraction, "candidate-spread filter fraction")->capture_default_str();
+  ms->add_option("--noise", m->noise, "normal noise [deg]")->capture_default_str();
+  ms->add_option("--threads", m->threads, "torch threads")->capture_default_str();
+  ms->add_flag("--no-distort", m->no_distort, "no GBR distortion");
+  ms->add_flag("--no-mutual", m->no_mutual, "no mutual check");
+  ms->add_option("--out", m->out, "per-pair JSON");
+  ms->add_flag("--force", m->force, "overwrite --out");
+  ms->callback([m]() { RunBenchMatch(*m); });
 }
 
 }  // namespace reflpose::cli

@@ -20,7 +20,7 @@ namespace {
 
 struct MatchArgs {
   std::string image1, mask1, normal1, image2, mask2, normal2, out, viz;
-  std::string model_normal = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr.pt";
+  std::string model_normal = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
   std::string model_rmap;
   int work_size = 128, threads = 2;
   bool force = false;

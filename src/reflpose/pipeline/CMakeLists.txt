@@ -1,6 +1,6 @@
 find_package(Threads REQUIRED)
 reflpose_module(pipeline
-  SOURCES solver_study.cc training_data.cc matcher.cc
+  SOURCES solver_study.cc training_data.cc matcher.cc match_bench.cc
   DEPS reflpose_core reflpose_solver reflpose_io reflpose_nn reflpose_rmap reflpose_match Threads::Threads)
 
 reflpose_test(pipeline_test

@@ -60,16 +60,33 @@ void PushPullFill(const RmGrid& shape, Image* rgb, Image* weight) {
     }
     levels.push_back(std::move(c));
   }
-  // Pull: fill each level's missing weight from its parent.
+  // Pull: fill each level's missing weight from its parent, bilinearly interpolated
+  // (nearest-parent filling leaves visible blocks).
   for (int l = static_cast<int>(levels.size()) - 2; l >= 0; --l) {
     Level& f = levels[l];
     const Level& c = levels[l + 1];
     for (int i = 0; i < f.size; ++i) {
       for (int j = 0; j < f.size; ++j) {
-        const size_t fk = size_t(i) * f.size + j, ck = size_t(i / 2) * c.size + j / 2;
+        const size_t fk = size_t(i) * f.size + j;
         const double miss = 1.0 - f.w[fk];
-        if (miss <= 0.0 || c.w[ck] <= 0.0) continue;
-        for (int ch = 0; ch < 3; ++ch) f.a[3 * fk + ch] += miss * c.a[3 * ck + ch] / c.w[ck];
+        if (miss <= 0.0) continue;
+        // Parent-grid coordinates of this texel's centre.
+        const double py = (i + 0.5) / 2.0 - 0.5, px = (j + 0.5) / 2.0 - 0.5;
+        const int y0 = static_cast<int>(std::floor(py)), x0 = static_cast<int>(std::floor(px));
+        double acc[3] = {0, 0, 0}, ws = 0.0;
+        for (int dy = 0; dy <= 1; ++dy) {
+          for (int dx = 0; dx <= 1; ++dx) {
+            const int yy = std::clamp(y0 + dy, 0, c.size - 1), xx = std::clamp(x0 + dx, 0, c.size - 1);
+            const size_t ck = size_t(yy) * c.size + xx;
+            if (c.w[ck] <= 0.0) continue;
+            const double w = (dy ? py - y0 : 1.0 - (py - y0)) * (dx ? px - x0 : 1.0 - (px - x0));
+            if (w <= 0.0) continue;
+            for (int ch = 0; ch < 3; ++ch) acc[ch] += w * c.a[3 * ck + ch] / c.w[ck];
+            ws += w;
+          }
+        }
+        if (ws <= 0.0) continue;
+        for (int ch = 0; ch < 3; ++ch) f.a[3 * fk + ch] += miss * acc[ch] / ws;
         f.w[fk] = 1.0;
       }
     }
