@@ -2,6 +2,8 @@
 // good inputs are solved through `reflpose solve` exactly as a user would run it.
 #include <gtest/gtest.h>
 
+#include "reflpose/testing/cli_exec.h"
+
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -19,20 +21,8 @@ namespace fs = std::filesystem;
 namespace reflpose {
 namespace {
 
-struct ExecResult {
-  int code;
-  std::string out;
-};
-
-ExecResult Exec(const std::string& args) {
-  const std::string cmd = std::string(REFLPOSE_CLI) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (p && fgets(buf.data(), buf.size(), p)) out += buf.data();
-  const int st = p ? pclose(p) : -1;
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
-}
+using testing::ExecResult;
+ExecResult Exec(const std::string& args) { return testing::ExecCli(REFLPOSE_CLI, args); }
 
 class Cli : public ::testing::Test {
  protected:

@@ -2,6 +2,8 @@
 // problem and a non-zero exit, and --out is left untouched; a good spec renders a pair.
 // REFLPOSE_CLI (compile definition) is the path of the built binary.
 #include <gtest/gtest.h>
+
+#include "reflpose/testing/cli_exec.h"
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -19,20 +21,8 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct ExecResult {
-  int code;
-  std::string out;  // stdout and stderr
-};
-
-ExecResult Exec(const std::string& args) {
-  const std::string cmd = std::string(REFLPOSE_CLI) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (p && fgets(buf.data(), buf.size(), p)) out += buf.data();
-  const int st = p ? pclose(p) : -1;
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
-}
+using testing::ExecResult;
+ExecResult Exec(const std::string& args) { return testing::ExecCli(REFLPOSE_CLI, args); }
 
 json GoodSpec() {
   return json{{"resolution", 32},
