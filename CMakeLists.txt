@@ -21,7 +21,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs features2d)
 find_package(OpenEXR 3 REQUIRED)  # io/image_io (render module)
 find_package(embree 3 REQUIRED)   # render
 find_package(assimp REQUIRED)     # render

@@ -1,5 +1,7 @@
 // `reflpose bench solver`: the solver study (issue 2, paper supplement C.1).
+#include <algorithm>
 #include <cstdio>
+#include <numeric>
 #include <filesystem>
 #include <memory>
 
@@ -96,41 +98,115 @@ void RunBenchSolver(const BenchSolverArgs& a) {
 }
 
 struct BenchMatchArgs {
-  std::string pairs, model, out;
+  std::string pairs, model, model_rmap, out, rm_matcher = "align";
   int max_pairs = 0, threads = 2;
-  bool no_distort = false, no_mutual = false, force = false;
-  double spread_fraction = 0.95, noise = 3.0;
+  uint64_t seed = 1;
+  bool no_distort = false, no_mutual = false, force = false, solve = false;
+  double spread_fraction = 0.95, noise = 3.0, ratio = 0.9;
+  std::vector<double> scales{1.0};
+  std::string align_score = "absdiff";
 };
+
+double Quantile(std::vector<double> v, double q) {
+  if (v.empty()) return -1.0;
+  std::sort(v.begin(), v.end());
+  const double x = q * (v.size() - 1);
+  const size_t i = static_cast<size_t>(x);
+  return i + 1 < v.size() ? v[i] + (x - i) * (v[i + 1] - v[i]) : v[i];
+}
 
 void RunBenchMatch(const BenchMatchArgs& a) {
   if (!a.out.empty()) CheckOutputFile(a.out, a.force);
   MatchBenchOptions o;
   o.matcher.normal_model = a.model;
+  o.matcher.rmap_model = a.model_rmap;
+  o.matcher.rm_matcher = a.rm_matcher;
   o.matcher.threads = a.threads;
   o.matcher.normal_match.spread_fraction = a.spread_fraction;
   o.matcher.normal_match.mutual = !a.no_mutual;
+  o.matcher.rm_match.ratio = a.ratio;
+  o.matcher.normal_scales = a.scales;
+  o.matcher.rm_align.score = a.align_score == "correlation" ? RmAlignScore::kCorrelation : RmAlignScore::kAbsDifference;
   o.distort = !a.no_distort;
   o.noise_deg = a.noise;
   o.max_pairs = a.max_pairs;
+  o.seed = a.seed;
+  o.solve = a.solve;
   const auto res = RunMatchBench(a.pairs, o, [](const MatchBenchPair& p, int i, int n) {
-    std::fprintf(stderr, "[%d/%d] %s: %d matches, precision %.3f, %.0f ms\n", i, n, p.name.c_str(), p.matches,
-                 p.precision, 1e3 * p.time_s);
+    std::fprintf(stderr, "[%d/%d] %s: %d pixel matches (precision %s), %d RM matches (precision %.3f), %.0f ms", i, n,
+                 p.name.c_str(), p.matches, p.correct < 0 ? "n/a" : std::to_string(p.precision).substr(0, 5).c_str(),
+                 p.rm_matches, p.rm_precision, 1e3 * p.time_s);
+    if (p.solved) std::fprintf(stderr, ", rotation error %.2f deg", p.rotation_error_deg);
+    else if (!p.solver_message.empty()) std::fprintf(stderr, ", not solved: %s", p.solver_message.c_str());
+    std::fprintf(stderr, "\n");
   });
-  double prec = 0.0, m = 0.0, t = 0.0;
-  int with = 0;
+  double prec = 0.0, m = 0.0, t = 0.0, rprec = 0.0, rm = 0.0;
+  int with = 0, rwith = 0, with_gt = 0, unsolved = 0;
+  std::vector<double> errs, pmatch, rmatch;
   nlohmann::json j;
   for (const auto& p : res) {
     m += p.matches;
+    rm += p.rm_matches;
     t += p.time_s;
-    if (p.matches) { prec += p.precision; ++with; }
-    j["pairs"].push_back({{"pair", p.name}, {"matches", p.matches}, {"correct", p.correct}, {"precision", p.precision}, {"time_s", p.time_s}});
+    if (p.correct >= 0) {
+      ++with_gt;
+      if (p.matches) { prec += p.precision; ++with; }
+    }
+    if (p.rm_matches) { rprec += p.rm_precision; ++rwith; }
+    if (a.solve) {
+      if (p.solved) errs.push_back(p.rotation_error_deg);
+      else ++unsolved;
+    }
+    nlohmann::json row = {{"pair", p.name}, {"matches", p.matches}, {"correct", p.correct}, {"precision", p.precision},
+                          {"rm_matches", p.rm_matches}, {"rm_correct", p.rm_correct}, {"rm_precision", p.rm_precision},
+                          {"time_s", p.time_s}};
+    if (a.solve) {
+      row["solved"] = p.solved;
+      row["rotation_error_deg"] = p.solved ? nlohmann::json(p.rotation_error_deg) : nlohmann::json(nullptr);
+      row["solver_message"] = p.solver_message;
+      row["time_solve_s"] = p.time_solve_s;
+    }
+    j["pairs"].push_back(row);
   }
-  const double mean_prec = with ? prec / with : 0.0;
-  std::printf("%zu pairs (GBR %s, %.1f deg noise): mean matches %.1f, mean precision (pairs with matches) %.4f, %d pairs without matches, mean features+matching %.0f ms\n",
-              res.size(), o.distort ? "on" : "off", o.noise_deg, m / res.size(), mean_prec,
-              static_cast<int>(res.size()) - with, 1e3 * t / res.size());
-  j["summary"] = {{"pairs", res.size()}, {"mean_matches", m / res.size()}, {"mean_precision", mean_prec},
-                  {"pairs_without_matches", static_cast<int>(res.size()) - with}, {"model", a.model}};
+  const double n = static_cast<double>(res.size());
+  const double mean_prec = with ? prec / with : 0.0, mean_rprec = rwith ? rprec / rwith : 0.0;
+  std::printf("%zu pairs (GBR %s, %.1f deg noise, seed %llu)\n", res.size(), o.distort ? "on" : "off", o.noise_deg,
+              static_cast<unsigned long long>(a.seed));
+  if (with_gt) {
+    std::printf("  pixel+3D: mean matches %.1f, mean precision (pairs with matches) %.4f, %d of %d pairs without matches\n",
+                m / n, mean_prec, with_gt - with, with_gt);
+  } else {
+    std::printf("  pixel+3D: mean matches %.1f (no corr12.exr: precision not measured)\n", m / n);
+  }
+  if (a.rm_matcher != "none") {
+    std::printf("  reflection (%s): mean matches %.1f, mean precision within %.0f deg (pairs with matches) %.4f, %d pairs without matches\n",
+                a.rm_matcher.c_str(), rm / n, o.correct_rm_deg, mean_rprec, static_cast<int>(res.size()) - rwith);
+  }
+  std::printf("  mean features + matching %.0f ms per pair\n", 1e3 * t / n);
+  j["summary"] = {{"pairs", res.size()}, {"mean_matches", m / n}, {"mean_precision", mean_prec},
+                  {"pairs_without_matches", with_gt - with}, {"pairs_with_pixel_ground_truth", with_gt},
+                  {"mean_rm_matches", rm / n}, {"mean_rm_precision", mean_rprec},
+                  {"pairs_without_rm_matches", static_cast<int>(res.size()) - rwith},
+                  {"model", a.model}, {"model_rmap", a.model_rmap}, {"rm_matcher", a.rm_matcher}, {"align_score", a.align_score}, {"seed", a.seed}, {"gbr", o.distort}, {"noise_deg", o.noise_deg},
+                  {"mean_time_s", t / n}};
+  if (a.solve) {
+    int u5 = 0, u10 = 0;
+    for (double e : errs) { u5 += e < 5.0; u10 += e < 10.0; }
+    std::printf("  solve: %zu of %zu resolved; rotation error median %.2f deg, mean %.2f, p25 %.2f, p75 %.2f, p90 %.2f; "
+                "under 5 deg %d, under 10 deg %d (unresolved pairs count as failures)\n",
+                errs.size(), res.size(), Quantile(errs, 0.5), errs.empty() ? -1.0 : std::accumulate(errs.begin(), errs.end(), 0.0) / errs.size(),
+                Quantile(errs, 0.25), Quantile(errs, 0.75), Quantile(errs, 0.9), u5, u10);
+    // The median over all pairs with unresolved ones as +inf (the honest figure).
+    std::vector<double> all = errs;
+    for (int k = 0; k < unsolved; ++k) all.push_back(1e9);
+    const double med_all = Quantile(all, 0.5);
+    std::printf("  median over all pairs (unresolved = infinite error): %s\n",
+                med_all >= 1e8 ? "unresolved" : (std::to_string(med_all).substr(0, 6) + " deg").c_str());
+    j["summary"]["solve"] = {{"resolved", errs.size()}, {"unresolved", unsolved}, {"median_deg", Quantile(errs, 0.5)},
+                             {"median_all_deg", med_all >= 1e8 ? nlohmann::json(nullptr) : nlohmann::json(med_all)},
+                             {"p25_deg", Quantile(errs, 0.25)}, {"p75_deg", Quantile(errs, 0.75)}, {"p90_deg", Quantile(errs, 0.9)},
+                             {"under_5", u5}, {"under_10", u10}};
+  }
   if (!a.out.empty()) WriteJsonFile(j, a.out);
 }
 
@@ -152,9 +228,18 @@ void RegisterBenchCommand(CLI::App& app) {
   sub->callback([a]() { RunBenchSolver(*a); });
 
   auto m = std::make_shared<BenchMatchArgs>();
-  CLI::App* ms = bench->add_subcommand("match", "Normal-map match precision on rendered pairs (random GBR + noise on GT normals)");
+  CLI::App* ms = bench->add_subcommand("match", "Match precision (normal maps and RMs) and match->solve rotation error on rendered pairs (random GBR + noise on GT normals)");
   ms->add_option("--pairs", m->pairs, "directory of pair directories (reflpose dataset output)")->required();
   ms->add_option("--model", m->model, "normal-map feature extractor (.pt)")->required();
+  ms->add_option("--rm-matcher", m->rm_matcher, "reflection matches: align (photometric eta sweep after step 1), sift, learned (--model-rmap) or none")
+      ->check(CLI::IsMember({"align", "sift", "learned", "none"}))->capture_default_str();
+  ms->add_option("--align-score", m->align_score, "--rm-matcher align: absdiff (1 - RMS log difference) or correlation")
+      ->check(CLI::IsMember({"absdiff", "correlation"}))->capture_default_str();
+  ms->add_option("--model-rmap", m->model_rmap, "RM feature extractor (.pt) for --rm-matcher learned");
+  ms->add_option("--ratio", m->ratio, "RM ratio test")->capture_default_str();
+  ms->add_option("--scales", m->scales, "test-time scales of the normal features (comma-separated)")->delimiter(',');
+  ms->add_option("--seed", m->seed, "distortion seed")->capture_default_str();
+  ms->add_flag("--solve", m->solve, "also run the two-step solver and report rotation errors");
   ms->add_option("--max-pairs", m->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
   ms->add_option("--spread-fraction", m->spread_fraction, "candidate-spread filter fraction")->capture_default_str();
   ms->add_option("--noise", m->noise, "normal noise [deg]")->capture_default_str();

@@ -21,9 +21,10 @@ namespace {
 struct MatchArgs {
   std::string image1, mask1, normal1, image2, mask2, normal2, out, viz;
   std::string model_normal = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
-  std::string model_rmap;
+  std::string model_rmap = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_rmap_gbr/model.pt";
+  std::string rm_matcher = "align";
   int work_size = 128, threads = 2;
-  bool force = false;
+  bool force = false, no_rmap = false;
 };
 
 ViewInput ReadView(const std::string& image, const std::string& mask, const std::string& normal) {
@@ -43,6 +44,7 @@ void RunMatch(const MatchArgs& a) {
   o.work_size = a.work_size;
   o.normal_model = a.model_normal;
   o.rmap_model = a.model_rmap;
+  o.rm_matcher = a.no_rmap ? "none" : a.rm_matcher;
   o.threads = a.threads;
   MatchResult r;
   try {
@@ -60,13 +62,16 @@ void RunMatch(const MatchArgs& a) {
   if (!r.note.empty()) std::printf("note: %s\n", r.note.c_str());
   if (!a.viz.empty()) {
     // Colour by the consensus of step 1 of the solver (pixel + 3D inliers).
-    std::vector<char> inl;
+    // Colour by the solver's consensus: pixel + 3D inliers of the final model (step 1 when
+    // eta is not resolved), reflection inliers of step 2.
+    std::vector<char> inl, rinl;
     if (r.corrs.pixel_normal.size() >= 4) {
       const SolverReport s = SolveRelativePose(r.corrs, SolverOptions{});
       if (s.step1_ok) inl = s.pixel_normal_inliers;
+      if (s.eta_resolved) rinl = s.reflection_inliers;
     }
     MatchPanel pn{r.crop_normals1, r.crop_normals2, true, r.px1, r.px2, inl, "normal maps: pixel + 3D matches"};
-    MatchPanel rm{r.rm1.rgb, r.rm2.rgb, false, r.rm_px1, r.rm_px2, {}, "reflectance maps (reflection layout): reflection matches"};
+    MatchPanel rm{r.rm1.rgb, r.rm2.rgb, false, r.rm_px1, r.rm_px2, rinl, "reflectance maps (reflection layout): reflection matches"};
     WriteMatchesPng({pn, rm}, a.viz);
     std::printf("wrote %s\n", a.viz.c_str());
   }
@@ -87,7 +92,10 @@ void RegisterMatchCommand(CLI::App& app) {
   sub->add_option("--out", a->out, "output correspondence file")->required();
   sub->add_option("--viz", a->viz, "optional matches.png");
   sub->add_option("--model-normal", a->model_normal, "normal-map feature extractor")->capture_default_str();
-  sub->add_option("--model-rmap", a->model_rmap, "RM feature extractor (not available yet)");
+  sub->add_option("--rm-matcher", a->rm_matcher, "reflection matches: align (photometric eta sweep after step 1), sift or learned (--model-rmap)")
+      ->check(CLI::IsMember({"align", "sift", "learned"}))->capture_default_str();
+  sub->add_option("--model-rmap", a->model_rmap, "RM feature extractor (--rm-matcher learned)")->capture_default_str();
+  sub->add_flag("--no-rmap", a->no_rmap, "no reflection correspondences (eta stays unresolved)");
   sub->add_option("--work-size", a->work_size, "working resolution")->capture_default_str();
   sub->add_option("--threads", a->threads, "torch threads")->capture_default_str();
   sub->add_flag("--force", a->force, "overwrite outputs");

@@ -1,4 +1,4 @@
-// `reflpose train features --kind normal --data DIR --out MODEL.pt ...`: contrastive
+// `reflpose train features --kind normal|rmap --data DIR --out MODEL.pt ...`: contrastive
 // training of the correspondence feature extractors (issue 4). Progress per logged step,
 // checkpoints and resume (--checkpoint-dir), Ctrl-C stops after writing a checkpoint.
 #include <cstdio>
@@ -6,22 +6,21 @@
 #include <memory>
 
 #include "commands.h"
+#include "reflpose/pipeline/rm_training.h"
 #include "reflpose/pipeline/training_data.h"
+#include "reflpose/rmap/rm_features.h"
 
 namespace reflpose::cli {
 namespace {
 
 struct TrainFeatureArgs {
   std::string kind = "normal", data, val, out, checkpoint_dir;
-  int max_pairs = 0, val_pairs = 64;
+  int max_pairs = 0, val_pairs = 64, crop = 128, rm_size = 128;
   bool no_gbr = false, no_rot_scale = false, force = false;
   FeatureTrainOptions o;
 };
 
 void RunTrainFeatures(const TrainFeatureArgs& a) {
-  if (a.kind != "normal") {
-    throw CommandError("--kind " + a.kind + ": only the normal-map extractor is trainable so far (the RM extractor is not implemented yet)");
-  }
   CheckOutputFile(a.out, a.force);
   FeatureTrainOptions o = a.o;
   o.gbr_augmentation = !a.no_gbr;
@@ -35,23 +34,40 @@ void RunTrainFeatures(const TrainFeatureArgs& a) {
       if (i == n) std::fprintf(stderr, "\n");
     };
   };
-  const auto train = LoadFeatureTrainingPairs(a.data, a.max_pairs, prog("training"));
+  const bool rmap = a.kind == "rmap";
+  if (rmap && a.crop <= 0) throw CommandError("--kind rmap needs --crop > 0 (RMs are estimated on the crops)");
+  const auto train = LoadFeatureTrainingPairs(a.data, a.max_pairs, prog("training"), a.crop, rmap);
   std::vector<FeatureTrainingPair> val;
-  if (!a.val.empty()) val = LoadFeatureTrainingPairs(a.val, a.val_pairs, prog("validation"));
+  if (!a.val.empty()) val = LoadFeatureTrainingPairs(a.val, a.val_pairs, prog("validation"), a.crop, rmap);
   std::printf("training %s feature extractor on %zu pairs (%zu validation), %d steps, GBR aug %s, rotation/scale aug %s\n",
               a.kind.c_str(), train.size(), val.size(), o.steps, o.gbr_augmentation ? "on" : "off",
               o.rotation_scale_augmentation ? "on" : "off");
   std::fflush(stdout);
-  const FeatureTrainReport r = TrainFeatureNet(train, val, o, a.out, [](const std::string& l) {
+  auto log = [](const std::string& l) {
     std::printf("%s\n", l.c_str());
     std::fflush(stdout);
-  });
+  };
+  FeatureTrainReport r;
+  if (rmap) {
+    RmSamplerOptions so;
+    so.rm_size = a.rm_size;
+    so.noise_deg = o.normal_noise_deg;
+    so.gbr_augmentation = o.gbr_augmentation;
+    so.rotation_max_deg = o.rotation_scale_augmentation ? o.rotation_max_deg : 0.0;
+    const FeatureSampleFn train_fn = MakeRmSampler(train, so), val_fn = MakeRmSampler(val, so);
+    const double radius = a.rm_size * 5.0 / 360.0;  // 5 deg: an upper bound on the angle per texel
+    std::printf("RM extractor: %dx%d reflection-layout maps, validation precision within %.2f texels (<= 5 deg)\n",
+                a.rm_size, a.rm_size, radius);
+    r = TrainFeatureNetFromSampler(train.size(), train_fn, val.size(), val_fn, kRmFeatureChannels, radius, o, a.out, log);
+  } else {
+    r = TrainFeatureNet(train, val, o, a.out, log);
+  }
   if (r.interrupted) {
     std::printf("interrupted at step %d; checkpoint written to %s (rerun the same command to resume)\n",
                 r.steps_done, a.checkpoint_dir.c_str());
     throw CommandError("training interrupted", 130);
   }
-  std::printf("done: %d steps, last loss %.4f, validation precision@3px (GBR + 3 deg) %.4f, %.0f s; wrote %s\n",
+  std::printf("done: %d steps, last loss %.4f, validation nearest-neighbour precision (GBR + 3 deg) %.4f, %.0f s; wrote %s\n",
               r.steps_done, r.last_loss, r.val_precision, r.wall_s, a.out.c_str());
 }
 
@@ -77,6 +93,12 @@ void RegisterTrainCommand(CLI::App& app) {
   sub->add_option("--seed", a->o.seed, "seed")->capture_default_str();
   sub->add_option("--val-every", a->o.val_every, "validation interval [steps]")->capture_default_str();
   sub->add_option("--noise", a->o.normal_noise_deg, "normal noise augmentation [deg]")->capture_default_str();
+  sub->add_option("--rot-max", a->o.rotation_max_deg, "in-plane rotation augmentation per view, +- [deg]")->capture_default_str();
+  sub->add_option("--scale-min", a->o.scale_min, "scale augmentation minimum")->capture_default_str();
+  sub->add_option("--scale-max", a->o.scale_max, "scale augmentation maximum")->capture_default_str();
+  sub->add_option("--rm-size", a->rm_size, "--kind rmap: RM side [texels]")->capture_default_str();
+  sub->add_option("--crop", a->crop, "crop each view to its mask at this size like `reflpose match` (0 = as rendered)")->capture_default_str();
+  sub->add_option("--save-at", a->o.save_at, "also keep model_step<N>.pt snapshots in --checkpoint-dir at these steps")->delimiter(',');
   sub->add_flag("--no-gbr-aug", a->no_gbr, "disable GBR augmentation (the paper's ablation)");
   sub->add_flag("--no-rot-scale-aug", a->no_rot_scale, "disable in-plane rotation and scale augmentation");
   sub->add_flag("--force", a->force, "overwrite --out");

@@ -1,5 +1,6 @@
 #include "reflpose/nn/feature_extractor.h"
 
+#include <cmath>
 #include <stdexcept>
 
 #include "reflpose/nn/feature_net.h"
@@ -24,7 +25,30 @@ class TorchFeatureExtractor : public FeatureExtractor {
     for (int y = 0; y < input.height; ++y)
       for (int xx = 0; xx < input.width; ++xx)
         for (int k = 0; k < c; ++k) a[0][k][y][xx] = input.at(xx, y, k);
-    const torch::Tensor f = net_->forward(x)[0].contiguous();  // D x H x W
+    namespace F = torch::nn::functional;
+    torch::Tensor m = torch::zeros({1, 1, input.height, input.width});
+    auto ma = m.accessor<float, 4>();
+    for (int y = 0; y < input.height; ++y)
+      for (int xx = 0; xx < input.width; ++xx) ma[0][0][y][xx] = mask.at(xx, y) > 0.5f ? 1.0f : 0.0f;
+    torch::Tensor acc;
+    for (double sc : scales_) {
+      torch::Tensor f;
+      if (std::abs(sc - 1.0) < 1e-9) {
+        f = net_->forward(x);
+      } else {
+        const int64_t h = std::max<int64_t>(8, std::lround(input.height * sc / 8.0) * 8);
+        const int64_t w = std::max<int64_t>(8, std::lround(input.width * sc / 8.0) * 8);
+        auto io = F::InterpolateFuncOptions().size(std::vector<int64_t>{h, w}).mode(torch::kBilinear).align_corners(false);
+        const torch::Tensor xs = F::interpolate(x, io) * (F::interpolate(m, io) > 0.5).to(torch::kFloat);
+        f = net_->forward(xs);
+        f = F::interpolate(f, F::InterpolateFuncOptions()
+                                  .size(std::vector<int64_t>{input.height, input.width})
+                                  .mode(torch::kBilinear)
+                                  .align_corners(false));
+      }
+      acc = acc.defined() ? acc + f : f;
+    }
+    const torch::Tensor f = F::normalize(acc, F::NormalizeFuncOptions().dim(1).eps(1e-8))[0].contiguous();  // D x H x W
     const int d = static_cast<int>(f.size(0));
     auto fa = f.accessor<float, 3>();
     int n = 0;
@@ -45,12 +69,19 @@ class TorchFeatureExtractor : public FeatureExtractor {
     }
     return out;
   }
+  void SetScales(const std::vector<double>& scales) override {
+    for (double s : scales) {
+      if (!(s >= 0.25 && s <= 4.0)) throw std::runtime_error("feature scales must lie in [0.25, 4]");
+    }
+    scales_ = scales.empty() ? std::vector<double>{1.0} : scales;
+  }
   int input_channels() const override { return net_->options().in_channels; }
   int dimension() const override { return net_->options().out_channels; }
 
  private:
   FeatureNet net_;
   int threads_;
+  std::vector<double> scales_{1.0};
 };
 
 }  // namespace

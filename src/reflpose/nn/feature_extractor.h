@@ -3,6 +3,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "reflpose/core/image.h"
 #include "reflpose/core/types.h"
@@ -19,6 +20,10 @@ class FeatureExtractor {
   // W divisible by 8), under NoGradGuard with eval(). Returns one row per pixel where
   // mask > 0.5, in row-major pixel order; `pixels` gets their (x + 0.5, y + 0.5) centres.
   virtual FeatureMatrix Extract(const Image& input, const Image& mask, FeatureMatrix* pixels) = 0;
+  // Test-time scale averaging (REFERENCE: three scales for normal maps): the input is
+  // resampled by each factor (bilinear; inputs multiplied by the resampled mask), features
+  // are resampled back, averaged and renormalised. Default {1}.
+  virtual void SetScales(const std::vector<double>& scales) = 0;
   virtual int input_channels() const = 0;
   virtual int dimension() const = 0;
 };

@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 
+#include "reflpose/nn/feature_extractor.h"
 #include "reflpose/nn/feature_training.h"
 
 namespace reflpose {
@@ -34,6 +36,36 @@ TEST(FeatureNet, DeterministicUnderSeedAndSaveLoadRoundTrip) {
   SaveFeatureNet(a, path);
   FeatureNet c = LoadFeatureNet(path);
   EXPECT_TRUE(torch::allclose(a->forward(x), c->forward(x), 1e-5, 1e-6));
+  std::filesystem::remove(path);
+  std::filesystem::remove(path + ".json");
+}
+
+TEST(FeatureExtractor, ScaleAveragingKeepsShapeAndUnitNorm) {
+  const std::string path = (std::filesystem::temp_directory_path() / "reflpose_extractor_scales.pt").string();
+  torch::manual_seed(3);
+  FeatureNetOptions o;
+  o.in_channels = 10;
+  FeatureNet net(o);
+  SaveFeatureNet(net, path);
+  auto ex = FeatureExtractor::Load(path, 1);
+  EXPECT_EQ(ex->input_channels(), 10);
+  Image in(64, 64, 10), mask(64, 64, 1);
+  for (int y = 8; y < 56; ++y)
+    for (int x = 8; x < 56; ++x) {
+      mask.at(x, y) = 1.0f;
+      for (int c = 0; c < 10; ++c) in.at(x, y, c) = std::sin(0.1 * x * (c + 1)) * std::cos(0.07 * y);
+    }
+  FeatureMatrix px;
+  const FeatureMatrix f1 = ex->Extract(in, mask, &px);
+  ex->SetScales({0.75, 1.0, 1.25});
+  const FeatureMatrix f3 = ex->Extract(in, mask, &px);
+  ASSERT_EQ(f1.rows(), 48 * 48);
+  ASSERT_EQ(f3.rows(), f1.rows());
+  ASSERT_EQ(f3.cols(), 36);
+  for (int r = 0; r < f3.rows(); r += 97) EXPECT_NEAR(f3.row(r).norm(), 1.0, 1e-4);
+  EXPECT_GT((f3 - f1).norm(), 1e-3);  // the extra scales change the features
+  EXPECT_THROW(ex->SetScales({0.1}), std::runtime_error);
+  EXPECT_THROW(ex->Extract(Image(64, 64, 3), mask, &px), std::runtime_error);  // too few channels
   std::filesystem::remove(path);
   std::filesystem::remove(path + ".json");
 }

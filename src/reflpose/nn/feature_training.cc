@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <algorithm>
 #include <random>
 #include <stdexcept>
 
@@ -143,7 +144,8 @@ Sample MakeSample(const PairTensors& p, std::mt19937_64& rng, const FeatureTrain
   torch::Tensor uv1 = p.uv.narrow(1, 0, 2), uv2 = p.uv.narrow(1, 2, 2);
   const double cx = 0.5 * n1.size(2), cy = 0.5 * n1.size(1);
   if (augment && o.rotation_scale_augmentation) {
-    std::uniform_real_distribution<double> ua(-M_PI, M_PI), us(o.scale_min, o.scale_max);
+    const double amax = o.rotation_max_deg * M_PI / 180.0;
+    std::uniform_real_distribution<double> ua(-amax, amax), us(o.scale_min, o.scale_max);
     const Warp w1{ua(rng), us(rng)}, w2{ua(rng), us(rng)};
     ApplyWarp(w1, &n1, &m1);
     ApplyWarp(w2, &n2, &m2);
@@ -169,6 +171,70 @@ torch::Tensor InfoNce(const torch::Tensor& f1, const torch::Tensor& f2, double t
   return 0.5 * (F::cross_entropy(logits, target) + F::cross_entropy(logits.t(), target));
 }
 
+// Nearest-neighbour precision of one sample: view-1 query features at uv1 against every
+// view-2 pixel with m2 > 0.5; counts hits within radius of uv2.
+void CountNearestHits(FeatureNet& net, const torch::Tensor& in1, const torch::Tensor& in2, const torch::Tensor& m2,
+                      const torch::Tensor& uv1, const torch::Tensor& uv2, double radius, int64_t* good, int64_t* total) {
+  torch::Tensor f = net->forward(torch::stack({in1, in2}));
+  torch::Tensor q = SampleFeatures(f[0], uv1);
+  torch::Tensor mm = m2[0] > 0.5;
+  torch::Tensor pix = mm.nonzero();
+  if (pix.size(0) == 0) return;
+  torch::Tensor f2 = f[1].view({f.size(1), -1}).t().index_select(0, pix.select(1, 0) * mm.size(1) + pix.select(1, 1));
+  torch::Tensor best = torch::matmul(q, f2.t()).argmax(1);
+  torch::Tensor xy = pix.index_select(0, best).to(torch::kFloat).flip(1) + 0.5;
+  torch::Tensor d = (xy - uv2).norm(2, 1);
+  *good += (d <= radius).sum().item<int64_t>();
+  *total += d.size(0);
+}
+
+torch::Tensor PointsToTensor(const std::vector<Vec2>& p) {
+  torch::Tensor t = torch::zeros({static_cast<int64_t>(p.size()), 2});
+  auto a = t.accessor<float, 2>();
+  for (size_t i = 0; i < p.size(); ++i) {
+    a[i][0] = static_cast<float>(p[i].x());
+    a[i][1] = static_cast<float>(p[i].y());
+  }
+  return t;
+}
+
+// A sampler-made sample as tensors (K correspondences kept at most, shuffled by rng).
+Sample FromFeatureSample(const FeatureSample& fs, int channels, int k, std::mt19937_64& rng) {
+  Sample s;
+  if (fs.uv1.size() < 16 || fs.uv1.size() != fs.uv2.size()) return s;
+  std::vector<size_t> idx(fs.uv1.size());
+  for (size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+  std::shuffle(idx.begin(), idx.end(), rng);
+  if (static_cast<int>(idx.size()) > k) idx.resize(k);
+  std::vector<Vec2> a, b;
+  for (size_t i : idx) {
+    a.push_back(fs.uv1[i]);
+    b.push_back(fs.uv2[i]);
+  }
+  s.in1 = ImageToTensor(fs.in1, channels);
+  s.in2 = ImageToTensor(fs.in2, channels);
+  s.uv1 = PointsToTensor(a);
+  s.uv2 = PointsToTensor(b);
+  return s;
+}
+
+double SamplerPrecision(FeatureNet& net, size_t count, const FeatureSampleFn& fn, int channels, double radius,
+                        uint64_t seed) {
+  torch::NoGradGuard ng;
+  net->eval();
+  int64_t good = 0, total = 0;
+  for (size_t i = 0; i < count; ++i) {
+    FeatureSample fs;
+    if (!fn(i, Mix(seed, i), false, &fs)) continue;
+    std::mt19937_64 rng(Mix(seed, i + 7));
+    Sample s = FromFeatureSample(fs, channels, 200, rng);
+    if (!s.in1.defined()) continue;
+    CountNearestHits(net, s.in1, s.in2, ImageToTensor(fs.mask2, 1), s.uv1, s.uv2, radius, &good, &total);
+  }
+  net->train();
+  return total ? static_cast<double>(good) / total : 0.0;
+}
+
 double PrecisionAt3px(FeatureNet& net, const std::vector<PairTensors>& pairs, const FeatureTrainOptions& o,
                       bool distort, uint64_t seed) {
   torch::NoGradGuard ng;
@@ -184,16 +250,7 @@ double PrecisionAt3px(FeatureNet& net, const std::vector<PairTensors>& pairs, co
       s.in1 = Distort(pairs[i].n1, pairs[i].m1, rng, vo, true);
       s.in2 = Distort(pairs[i].n2, pairs[i].m2, rng, vo, true);
     }
-    torch::Tensor f = net->forward(torch::stack({s.in1, s.in2}));
-    torch::Tensor q = SampleFeatures(f[0], s.uv1);  // K x D
-    torch::Tensor m2 = pairs[i].m2[0] > 0.5;
-    torch::Tensor pix = m2.nonzero();                 // M x 2 (y, x)
-    torch::Tensor f2 = f[1].view({f.size(1), -1}).t().index_select(0, pix.select(1, 0) * m2.size(1) + pix.select(1, 1));
-    torch::Tensor best = torch::matmul(q, f2.t()).argmax(1);
-    torch::Tensor xy = pix.index_select(0, best).to(torch::kFloat).flip(1) + 0.5;  // (x, y) centres
-    torch::Tensor d = (xy - s.uv2).norm(2, 1);
-    good += (d <= 3.0).sum().item<int64_t>();
-    total += d.size(0);
+    CountNearestHits(net, s.in1, s.in2, pairs[i].m2, s.uv1, s.uv2, 3.0, &good, &total);
   }
   net->train();
   return total ? static_cast<double>(good) / total : 0.0;
@@ -218,21 +275,17 @@ double FeaturePrecisionAt3px(const std::string& model_path, const std::vector<Fe
   return PrecisionAt3px(net, t, FeatureTrainOptions{}, distort, seed);
 }
 
-FeatureTrainReport TrainFeatureNet(const std::vector<FeatureTrainingPair>& train,
-                                   const std::vector<FeatureTrainingPair>& val,
-                                   const FeatureTrainOptions& o, const std::string& out_model,
-                                   const std::function<void(const std::string&)>& log) {
-  namespace fs = std::filesystem;
-  const std::string bad = o.Check();
-  if (!bad.empty()) throw std::runtime_error("invalid training options: " + bad);
-  if (train.empty()) throw std::runtime_error("no training pairs");
-  torch::set_num_threads(o.threads);
-  torch::manual_seed(o.seed);
-  std::vector<PairTensors> tr, va;
-  for (const auto& p : train) tr.push_back(ToTensors(p));
-  for (const auto& p : val) va.push_back(ToTensors(p));
+namespace {
 
-  FeatureNet net(FeatureNetOptions{});
+// The training loop shared by both extractors: make_item draws one augmented sample (an
+// undefined in1 when the drawn pair has too few correspondences), precision validates.
+FeatureTrainReport TrainLoop(int in_channels, const std::function<Sample(std::mt19937_64&)>& make_item,
+                             const std::function<double(FeatureNet&)>& precision, const FeatureTrainOptions& o,
+                             const std::string& out_model, const std::function<void(const std::string&)>& log) {
+  namespace fs = std::filesystem;
+  FeatureNetOptions no;
+  no.in_channels = in_channels;
+  FeatureNet net(no);
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(o.learning_rate));
   int step = 0;
   const fs::path ck(o.checkpoint_dir);
@@ -266,9 +319,8 @@ FeatureTrainReport TrainFeatureNet(const std::vector<FeatureTrainingPair>& train
     std::mt19937_64 rng(Mix(o.seed, step));
     torch::manual_seed(Mix(o.seed, step) & 0x7fffffff);
     std::vector<Sample> batch;
-    std::uniform_int_distribution<size_t> pick(0, tr.size() - 1);
     for (int tries = 0; static_cast<int>(batch.size()) < o.batch_pairs && tries < 4 * o.batch_pairs; ++tries) {
-      Sample s = MakeSample(tr[pick(rng)], rng, o, /*augment=*/true, o.corrs_per_pair);
+      Sample s = make_item(rng);
       if (s.in1.defined()) batch.push_back(std::move(s));
     }
     if (batch.empty()) throw std::runtime_error("no training pair has >= 16 usable correspondences");
@@ -300,11 +352,17 @@ FeatureTrainReport TrainFeatureNet(const std::vector<FeatureTrainingPair>& train
       window_n = 0;
     }
     if (step % o.checkpoint_every == 0) save_checkpoint();
-    if (!va.empty() && o.val_every > 0 && step % o.val_every == 0) {
-      char line[128];
-      std::snprintf(line, sizeof line, "val step %d: precision@3px (GBR + 3 deg) %.4f", step,
-                    PrecisionAt3px(net, va, o, true, 99));
-      log(line);
+    if (!o.checkpoint_dir.empty() && std::find(o.save_at.begin(), o.save_at.end(), step) != o.save_at.end()) {
+      SaveFeatureNet(net, (ck / ("model_step" + std::to_string(step) + ".pt")).string());
+      log("wrote snapshot " + (ck / ("model_step" + std::to_string(step) + ".pt")).string());
+    }
+    if (o.val_every > 0 && step % o.val_every == 0) {
+      const double p = precision(net);
+      if (p >= 0.0) {
+        char line[128];
+        std::snprintf(line, sizeof line, "val step %d: nearest-neighbour precision %.4f", step, p);
+        log(line);
+      }
     }
   }
   std::signal(SIGINT, old_int);
@@ -312,13 +370,65 @@ FeatureTrainReport TrainFeatureNet(const std::vector<FeatureTrainingPair>& train
   rep.interrupted = g_stop;
   save_checkpoint();
   rep.steps_done = step;
-  if (!va.empty()) rep.val_precision = PrecisionAt3px(net, va, o, true, 99);
+  rep.val_precision = precision(net);
   if (!rep.interrupted) {
     net->eval();
     SaveFeatureNet(net, out_model);
   }
   rep.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;
+}
+
+}  // namespace
+
+FeatureTrainReport TrainFeatureNet(const std::vector<FeatureTrainingPair>& train,
+                                   const std::vector<FeatureTrainingPair>& val,
+                                   const FeatureTrainOptions& o, const std::string& out_model,
+                                   const std::function<void(const std::string&)>& log) {
+  const std::string bad = o.Check();
+  if (!bad.empty()) throw std::runtime_error("invalid training options: " + bad);
+  if (train.empty()) throw std::runtime_error("no training pairs");
+  torch::set_num_threads(o.threads);
+  torch::manual_seed(o.seed);
+  std::vector<PairTensors> tr, va;
+  for (const auto& p : train) tr.push_back(ToTensors(p));
+  for (const auto& p : val) va.push_back(ToTensors(p));
+  auto make_item = [&](std::mt19937_64& rng) {
+    std::uniform_int_distribution<size_t> pick(0, tr.size() - 1);
+    return MakeSample(tr[pick(rng)], rng, o, /*augment=*/true, o.corrs_per_pair);
+  };
+  auto precision = [&](FeatureNet& net) { return va.empty() ? -1.0 : PrecisionAt3px(net, va, o, true, 99); };
+  return TrainLoop(3, make_item, precision, o, out_model, log);
+}
+
+FeatureTrainReport TrainFeatureNetFromSampler(size_t train_count, const FeatureSampleFn& train_sample,
+                                              size_t val_count, const FeatureSampleFn& val_sample,
+                                              int in_channels, double val_radius_px,
+                                              const FeatureTrainOptions& o, const std::string& out_model,
+                                              const std::function<void(const std::string&)>& log) {
+  const std::string bad = o.Check();
+  if (!bad.empty()) throw std::runtime_error("invalid training options: " + bad);
+  if (train_count == 0) throw std::runtime_error("no training pairs");
+  torch::set_num_threads(o.threads);
+  torch::manual_seed(o.seed);
+  auto make_item = [&](std::mt19937_64& rng) {
+    std::uniform_int_distribution<size_t> pick(0, train_count - 1);
+    FeatureSample fs;
+    const size_t i = pick(rng);
+    if (!train_sample(i, rng(), true, &fs)) return Sample{};
+    return FromFeatureSample(fs, in_channels, o.corrs_per_pair, rng);
+  };
+  auto precision = [&](FeatureNet& net) {
+    return val_count == 0 ? -1.0 : SamplerPrecision(net, val_count, val_sample, in_channels, val_radius_px, 99);
+  };
+  return TrainLoop(in_channels, make_item, precision, o, out_model, log);
+}
+
+double FeaturePrecisionFromSampler(const std::string& model_path, size_t count, const FeatureSampleFn& sample,
+                                   double radius_px, uint64_t seed, int threads) {
+  torch::set_num_threads(threads);
+  FeatureNet net = LoadFeatureNet(model_path);
+  return SamplerPrecision(net, count, sample, net->options().in_channels, radius_px, seed);
 }
 
 }  // namespace reflpose

@@ -18,8 +18,22 @@ namespace reflpose {
 struct FeatureTrainingPair {
   Image normal1, normal2;  // H x W x 3 ground-truth camera-frame normals, 0 outside
   Image mask1, mask2;      // H x W x 1 in [0, 1]
+  Image image1, image2;    // H x W x 3 linear radiance (RM training; may be empty otherwise)
+  Mat3 R21 = Mat3::Identity();         // ground-truth relative rotation (n1 = R21 n2)
   std::vector<PixelNormalCorr> corrs;  // ground-truth pixel correspondences (uv used)
 };
+
+// One training sample built outside LibTorch (the RM extractor's inputs are made by
+// module rmap): two network inputs with masks and K ground-truth correspondences in
+// pixel coordinates (centres at +0.5).
+struct FeatureSample {
+  Image in1, in2;        // H x W x C
+  Image mask1, mask2;    // H x W x 1: where the inputs are valid (matching candidates)
+  std::vector<Vec2> uv1, uv2;
+};
+// Fills *out for pair `index` from `seed`; `train` selects training augmentation (false:
+// the validation distortion). Returns false when the pair gives too few correspondences.
+using FeatureSampleFn = std::function<bool(size_t index, uint64_t seed, bool train, FeatureSample* out)>;
 
 struct FeatureTrainOptions {
   int steps = 4000;                  // optimiser steps in total (resume continues to this)
@@ -31,7 +45,8 @@ struct FeatureTrainOptions {
   double gbr_sigma = 0.5;            // mu, nu ~ gbr_sigma N(0, 1)
   double log_lambda_sigma = 0.5;     // lambda = exp(log_lambda_sigma N(0, 1))
   bool rotation_scale_augmentation = true;  // random in-plane rotation and scale per view
-  double scale_min = 0.6, scale_max = 1.4;  // image scale range
+  double rotation_max_deg = 30.0;   // in-plane rotation per view, uniform in +-this [deg]
+  double scale_min = 0.8, scale_max = 1.25;  // image scale range
   double normal_noise_deg = 3.0;     // Gaussian tangent noise on input normals [deg]
   int threads = 2;                   // torch intra-op threads
   uint64_t seed = 1;                 // every random choice derives from (seed, step)
@@ -39,6 +54,7 @@ struct FeatureTrainOptions {
   int checkpoint_every = 200;        // [steps]
   int log_every = 20;                // [steps]
   int val_every = 500;               // [steps]; 0 = only at the end
+  std::vector<int> save_at;          // also write <checkpoint_dir>/model_step<N>.pt at these steps
   std::string Check() const;
 };
 
@@ -55,6 +71,19 @@ struct FeatureTrainReport {
 // whose most similar view-2 object pixel lies within 3 px of the truth.
 double FeaturePrecisionAt3px(const std::string& model_path, const std::vector<FeatureTrainingPair>& pairs,
                              bool distort, uint64_t seed, int threads);
+
+// Nearest-neighbour precision within radius_px of a trained extractor on sampler-made
+// validation samples (samples with train = false, seeds seed + index).
+double FeaturePrecisionFromSampler(const std::string& model_path, size_t count, const FeatureSampleFn& sample,
+                                   double radius_px, uint64_t seed, int threads);
+
+// Trains on sampler-made samples (the RM extractor): same loop, checkpoints and logging as
+// TrainFeatureNet; validation precision within val_radius_px.
+FeatureTrainReport TrainFeatureNetFromSampler(size_t train_count, const FeatureSampleFn& train_sample,
+                                              size_t val_count, const FeatureSampleFn& val_sample,
+                                              int in_channels, double val_radius_px,
+                                              const FeatureTrainOptions& options, const std::string& out_model,
+                                              const std::function<void(const std::string&)>& log);
 
 // Trains and writes the final model to out_model (+ .json). Throws std::runtime_error on
 // bad data (no pairs, sizes not divisible by 8, ...).

@@ -1,5 +1,6 @@
-// `reflpose bench match`: precision of normal-map matches on rendered pairs whose
-// ground-truth normals are distorted by a random GBR and noise (issue 4 acceptance form).
+// `reflpose bench match`: precision of normal-map and RM matches on rendered pairs whose
+// ground-truth normals are distorted by a random GBR and noise (issue 4 acceptance form),
+// and optionally the rotation error of `reflpose solve` on the matches.
 #pragma once
 
 #include <cstdint>
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "reflpose/pipeline/matcher.h"
+#include "reflpose/solver/options.h"
 
 namespace reflpose {
 
@@ -16,6 +18,9 @@ struct MatchBenchOptions {
   bool distort = true;           // random GBR per view (mu, nu ~ 0.5 N(0,1), lambda = exp(0.5 N(0,1)))
   double noise_deg = 3.0;        // normal noise on top [deg]
   double correct_px = 3.0;       // a match is correct within this distance [input px]
+  double correct_rm_deg = 5.0;   // a reflection match is correct within this angle [deg]
+  bool solve = false;            // run the two-step solver on the matches
+  SolverOptions solver;
   uint64_t seed = 1;             // distortion seed (per pair: derived)
   int max_pairs = 0;             // 0 = all
 };
@@ -23,12 +28,21 @@ struct MatchBenchOptions {
 struct MatchBenchPair {
   std::string name;
   int matches = 0;
-  int correct = 0;        // within correct_px of the ground truth (corr12.exr)
-  double precision = 0.0; // correct / matches (0 when no match)
-  double time_s = 0.0;    // features + matching [s]
+  int correct = -1;       // within correct_px of the ground truth (corr12.exr); -1: no corr12.exr
+  double precision = 0.0; // correct / matches (0 when no match or no ground truth)
+  int rm_matches = 0;     // reflection correspondences
+  int rm_correct = 0;     // within correct_rm_deg (from the GBRs applied and gt.json's R21)
+  double rm_precision = 0.0;
+  double time_s = 0.0;    // features + matching (both kinds) [s]
+  bool solved = false;    // solve: eta resolved
+  double rotation_error_deg = -1.0;  // solve: geodesic error of R21 (-1 when not solved)
+  std::string solver_message;
+  double time_solve_s = 0.0;
 };
 
-// Pair directories need view1/2.exr, mask1/2.png, normal1/2.exr and corr12.exr.
+// Pair directories need view1/2.exr, mask1/2.png, normal1/2.exr and gt.json (R21);
+// corr12.exr (reflpose dataset) gives the pixel precision, without it (e.g. Blender
+// pairs) only RM precision and rotation errors are reported.
 std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBenchOptions& o,
                                           const std::function<void(const MatchBenchPair&, int, int)>& progress = {});
 

@@ -3,9 +3,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
+#include "reflpose/core/rm_layout.h"
+#include "reflpose/core/rotation.h"
 #include "reflpose/nn/feature_extractor.h"
+#include "reflpose/pipeline/rm_align.h"
+#include "reflpose/solver/two_step.h"
+#include "reflpose/rmap/rm_features.h"
 
 namespace reflpose {
 namespace {
@@ -37,6 +43,11 @@ MatchPipelineOptions::MatchPipelineOptions() {
   normal_match.spread_radius = 5.0;  // REFERENCE: 10 px at 256
   normal_match.mutual = true;
   normal_match.mutual_radius = 5.0;
+  rm_match.filter = MatchFilter::kRatio;
+  rm_match.ratio = 0.9;                 // REFERENCE
+  rm_match.neighbourhood_radius = 0.2;  // chord between unit directions (~11.5 deg)
+  rm_match.mutual = true;
+  rm_match.mutual_radius = std::sqrt(2.0 - 2.0 * 0.9);  // direction cosine >= 0.9
 }
 
 void ValidateViewInput(const ViewInput& v, const std::string& name, int min_mask_pixels) {
@@ -130,6 +141,7 @@ MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipe
 
   t = std::chrono::steady_clock::now();
   auto extractor = FeatureExtractor::Load(o.normal_model, o.threads);
+  extractor->SetScales(o.normal_scales);
   FeatureMatrix P1, P2;
   const FeatureMatrix F1 = extractor->Extract(c1.normals, c1.mask, &P1);
   const FeatureMatrix F2 = extractor->Extract(c2.normals, c2.mask, &P2);
@@ -151,11 +163,87 @@ MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipe
     r.px2.push_back(b);
   }
   r.time_match_s = Since(t);
-  if (o.rmap_model.empty()) {
-    r.note = "no RM feature model given: no reflection correspondences (eta will not be resolved)";
-  } else {
-    throw std::invalid_argument("RM feature matching is not implemented yet (issue 4): omit --model-rmap");
+  if (o.rm_matcher == "none") {
+    r.note = "reflection matching off: no reflection correspondences (eta will not be resolved)";
+    return r;
   }
+  t = std::chrono::steady_clock::now();
+  const RmGrid rm1 = r.rm1.layout == RmLayout::kReflection ? r.rm1 : ConvertLayout(r.rm1, RmLayout::kReflection, r.rm1.size());
+  const RmGrid rm2 = r.rm2.layout == RmLayout::kReflection ? r.rm2 : ConvertLayout(r.rm2, RmLayout::kReflection, r.rm2.size());
+  const int s = rm1.size();
+  auto normal_at = [s](const Vec2& px) {  // texel coordinates (centres at +0.5) -> distorted normal
+    return NormalOfDisk(Vec2(2.0 * px.x() / s - 1.0, 2.0 * px.y() / s - 1.0), RmLayout::kReflection);
+  };
+  if (o.rm_matcher == "align") {
+    // Step 1 of the solver on the pixel rows, then the eta sweep of the RMs' agreement.
+    const SolverReport s1 = SolveRelativePose(r.corrs, SolverOptions{});
+    if (!s1.step1_ok) {
+      r.note = "RM alignment needs step 1 of the solver, which failed: " + s1.message;
+      r.time_match_s += Since(t);
+      return r;
+    }
+    const RmAlignResult a = AlignRmsOverEta(s1.step1.model, rm1, rm2, o.rm_align);
+    if (!a.ok) {
+      r.note = "RM alignment: the RMs share too few observed texels at every eta";
+    } else {
+      r.corrs.reflection = a.corrs;
+      r.rm_px1 = a.px1;
+      r.rm_px2 = a.px2;
+      char line[160];
+      std::snprintf(line, sizeof line, "RM alignment: eta %.1f deg, score %.3f (best more than 20 deg away %.3f), %d co-observed texels",
+                    RadToDeg(a.eta), a.correlation, a.second_best, a.overlap);
+      r.note = line;
+    }
+    r.time_match_s += Since(t);
+    return r;
+  }
+  if (o.rm_matcher == "sift") {
+    for (const RmKeyMatch& m : MatchRmSift(rm1, rm2, o.rm_sift)) {
+      r.corrs.reflection.push_back(ReflectionCorr{normal_at(m.p1), normal_at(m.p2)});
+      r.rm_px1.push_back(m.p1);
+      r.rm_px2.push_back(m.p2);
+    }
+    r.time_match_s += Since(t);
+    return r;
+  }
+  if (o.rm_matcher != "learned") throw std::invalid_argument("unknown RM matcher '" + o.rm_matcher + "' (align, sift, learned, none)");
+  if (o.rmap_model.empty()) throw std::invalid_argument("the learned RM matcher needs an RM feature model");
+  auto rx = FeatureExtractor::Load(o.rmap_model, o.threads);
+  if (rx->input_channels() != kRmFeatureChannels) {
+    throw std::invalid_argument(o.rmap_model + ": not an RM feature model (" + std::to_string(rx->input_channels()) +
+                                " input channels, expected " + std::to_string(kRmFeatureChannels) + ")");
+  }
+  Image valid1, valid2;
+  const Image in1 = RmFeatureInput(rm1, o.rm_min_confidence, &valid1);
+  const Image in2 = RmFeatureInput(rm2, o.rm_min_confidence, &valid2);
+  FeatureMatrix T1, T2;
+  const FeatureMatrix G1 = rx->Extract(in1, valid1, &T1);
+  const FeatureMatrix G2 = rx->Extract(in2, valid2, &T2);
+  auto directions = [s](const FeatureMatrix& T) {
+    FeatureMatrix D(T.rows(), 3);
+    for (int k = 0; k < T.rows(); ++k) {
+      const Vec2 ab = DiskOfPixel(static_cast<int>(T(k, 1)), static_cast<int>(T(k, 0)), s);
+      D.row(k) = ReflectionFromDisk(ab.x(), ab.y()).cast<float>().transpose();
+    }
+    return D;
+  };
+  r.time_features_s += Since(t);
+  t = std::chrono::steady_clock::now();
+  if (G1.rows() == 0 || G2.rows() == 0) {
+    r.note = "an RM has no texel with confidence >= " + std::to_string(o.rm_min_confidence) + ": no reflection correspondences";
+    return r;
+  }
+  const std::vector<DenseMatch> rm = MatchDense(G1, directions(T1), G2, directions(T2), o.rm_match);
+  for (const DenseMatch& d : rm) {
+    const Vec2 a(T1(d.i, 0), T1(d.i, 1)), b(T2(d.j, 0), T2(d.j, 1));
+    ReflectionCorr c;
+    c.n1 = NormalOfDisk(DiskOfPixel(static_cast<int>(a.y()), static_cast<int>(a.x()), s), RmLayout::kReflection);
+    c.n2 = NormalOfDisk(DiskOfPixel(static_cast<int>(b.y()), static_cast<int>(b.x()), s), RmLayout::kReflection);
+    r.corrs.reflection.push_back(c);
+    r.rm_px1.push_back(a);
+    r.rm_px2.push_back(b);
+  }
+  r.time_match_s += Since(t);
   return r;
 }
 

@@ -9,6 +9,8 @@
 #include "reflpose/core/image.h"
 #include "reflpose/core/types.h"
 #include "reflpose/match/dense_match.h"
+#include "reflpose/match/rm_sift.h"
+#include "reflpose/pipeline/rm_align.h"
 #include "reflpose/rmap/estimate.h"
 
 namespace reflpose {
@@ -31,8 +33,17 @@ struct MatchPipelineOptions {
   int work_size = 128;           // working resolution (divisible by 8)
   double margin = 0.05;          // crop margin around the mask's bounding box (REFERENCE: 5%)
   std::string normal_model;      // normal-map feature extractor (.pt)
-  std::string rmap_model;        // RM feature extractor (.pt); empty: no reflection rows
+  std::string rmap_model;        // RM feature extractor (.pt); used when rm_matcher == "learned"
+  // Reflection correspondences: "align" (step 1 on the pixel rows, then the eta at which the
+  // two RMs agree best, pipeline/rm_align.h), "sift" (SIFT on the RMs), "learned" (RM
+  // feature extractor, rmap_model) or "none".
+  std::string rm_matcher = "align";
+  RmSiftOptions rm_sift;         // rm_matcher == "sift"
+  RmAlignOptions rm_align;       // rm_matcher == "align"
   DenseMatchOptions normal_match;  // candidate spread 0.95 within 5 px, mutual 5 px (at 128)
+  DenseMatchOptions rm_match;      // ratio 0.9 beyond chord 0.2, mutual within chord 0.447 (cos 0.9)
+  std::vector<double> normal_scales = {1.0};  // test-time scale averaging of normal features
+  float rm_min_confidence = 0.3f;  // RM texels matched (confidence of the estimate)
   RmEstimateOptions rm;          // RM estimation (reflection layout, 128)
   int min_mask_pixels = 500;     // fewer object pixels is an error
   int threads = 2;               // torch threads
@@ -46,7 +57,7 @@ struct MatchResult {
   Image crop_mask1, crop_mask2;
   RmGrid rm1, rm2;                        // estimated RMs (reflection layout)
   std::vector<Vec2> px1, px2;             // matched pixels in crop coordinates (per row)
-  std::vector<Vec2> rm_px1, rm_px2;       // matched RM texels (per reflection row)
+  std::vector<Vec2> rm_px1, rm_px2;       // matched RM texels (x = column + 0.5, y = row + 0.5; per reflection row)
   std::string note;                       // e.g. why there are no reflection rows
   double time_crop_s = 0, time_rm_s = 0, time_features_s = 0, time_match_s = 0;  // [s]
 };

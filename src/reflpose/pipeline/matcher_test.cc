@@ -61,6 +61,7 @@ TEST_F(Matcher, RunsEndToEndOnIdenticalViews) {
   MatchPipelineOptions o;
   o.normal_model = model_;
   o.threads = 1;
+  o.rm_matcher = "none";
   const MatchResult r = MatchViews(v, v, o);
   EXPECT_EQ(r.rm1.size(), 128);
   EXPECT_TRUE(r.corrs.reflection.empty());
@@ -93,6 +94,12 @@ TEST_F(Matcher, BadInputs) {
   bad = good;
   bad.image.at(3, 3, 1) = std::nanf("");
   EXPECT_THROW(MatchViews(bad, good, o), std::invalid_argument);
+  o.rm_matcher = "bogus";
+  EXPECT_THROW(MatchViews(good, good, o), std::invalid_argument);
+  o.rm_matcher = "learned";
+  o.rmap_model = model_;  // a 3-channel (normal-map) model is not an RM model
+  EXPECT_THROW(MatchViews(good, good, o), std::invalid_argument);
+  o.rm_matcher = "none";
   o.normal_model = "/nonexistent.pt";
   EXPECT_THROW(MatchViews(good, good, o), std::runtime_error);
 }

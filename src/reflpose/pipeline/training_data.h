@@ -13,7 +13,13 @@ namespace reflpose {
 // (0 = all): ground-truth normals, masks and pixel correspondences (pair.corrs.json).
 // Throws std::runtime_error naming the file on unreadable or inconsistent data, and if
 // `dir` holds no pair.
+//
+// With crop_size > 0 every view is cropped to its mask (margin as `reflpose match`) and
+// resampled to crop_size x crop_size, and the correspondences are mapped into the crops:
+// the network then sees exactly what `reflpose match` gives it. With load_images the
+// linear views (view*.exr) are loaded too (RM training). R21 comes from gt.json.
 std::vector<FeatureTrainingPair> LoadFeatureTrainingPairs(
-    const std::string& dir, int max_pairs, const std::function<void(int, int)>& progress = {});
+    const std::string& dir, int max_pairs, const std::function<void(int, int)>& progress = {},
+    int crop_size = 128, bool load_images = false);
 
 }  // namespace reflpose

@@ -1,5 +1,5 @@
 reflpose_module(rmap
-  SOURCES rm_grid.cc estimate.cc
+  SOURCES rm_grid.cc estimate.cc rm_features.cc
   DEPS reflpose_core)
 
 reflpose_test(rmap_test

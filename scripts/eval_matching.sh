@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Issue-4 evaluation of the committed feature models (docs/matching.md): every figure in
+# that document comes from one run of this script. Needs a test split (reflpose dataset
+# --split test --seed 12) in $TEST (default data/test_v2) and, for the Blender pairs,
+# ../shared/pairs/dev. Writes docs/results/matching/*.json; existing files are replaced.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+TEST=${TEST:-data/test_v2}
+DEV=${DEV:-../shared/pairs/dev}
+OUT=docs/results/matching
+N=${N:-50}
+mkdir -p "$OUT"
+B="build/reflpose bench match --threads 2 --force --max-pairs $N"
+M=models/feature_normal_gbr/model.pt
+run() { local name=$1; shift; echo "== $name: $*"; $B "$@" --out "$OUT/$name.json" 2> "$OUT/$name.log" | tee "$OUT/$name.txt"; }
+run test_gbr_s095_solve --pairs "$TEST" --model "$M" --solve
+run test_gbr_s099_solve --pairs "$TEST" --model "$M" --spread-fraction 0.99 --solve
+run test_gbr_s095_scales --pairs "$TEST" --model "$M" --scales 0.8,1,1.25 --rm-matcher none
+run test_nodistort_s095 --pairs "$TEST" --model "$M" --no-distort --rm-matcher none
+for s in 0.95 0.99; do
+  run "ablation_aug_step2000_s$s" --pairs "$TEST" --model models/feature_normal_gbr/model_step2000.pt --spread-fraction $s --rm-matcher none
+  run "ablation_noaug_step2000_s$s" --pairs "$TEST" --model models/feature_normal_nogbr/model.pt --spread-fraction $s --rm-matcher none
+done
+run test_rm_learned --pairs "$TEST" --model "$M" --rm-matcher learned --model-rmap models/feature_rmap_gbr/model.pt
+run test_rm_sift --pairs "$TEST" --model "$M" --rm-matcher sift
+if [ -d "$DEV" ]; then
+  run dev_gbr_s095_solve --pairs "$DEV" --model "$M" --solve
+  run dev_gbr_s099_solve --pairs "$DEV" --model "$M" --spread-fraction 0.99 --solve
+fi

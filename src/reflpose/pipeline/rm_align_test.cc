@@ -1,0 +1,100 @@
+// Photometric eta search (pipeline/rm_align.h) and RM SIFT matching on analytic mirror
+// spheres: two views related by R21, each normal map distorted by its own GBR.
+#include "reflpose/pipeline/rm_align.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "reflpose/core/gbr.h"
+#include "reflpose/core/reflection.h"
+#include "reflpose/core/rotation.h"
+#include "reflpose/match/rm_sift.h"
+#include "reflpose/pipeline/distortion.h"
+#include "reflpose/rmap/estimate.h"
+#include "reflpose/solver/combined_transform.h"
+#include "reflpose/solver/decomposition.h"
+
+namespace reflpose {
+namespace {
+
+// A textured environment (world = camera-1 frame): smooth trend plus blobs.
+double Env(const Vec3& l) {
+  double v = 1.0 + 0.5 * l.x() - 0.3 * l.z();
+  const Vec3 c[4] = {Vec3(0.6, 0.3, -0.74).normalized(), Vec3(-0.5, 0.5, -0.7).normalized(),
+                     Vec3(0.1, -0.8, -0.6).normalized(), Vec3(0.7, -0.2, 0.68).normalized()};
+  for (int k = 0; k < 4; ++k) v += (2.0 + k) * std::exp(-(l - c[k]).squaredNorm() / 0.02);
+  v += 0.4 * std::sin(9.0 * l.x()) * std::cos(7.0 * l.y());
+  return v;
+}
+
+RmGrid SphereRm(const Mat3& R_view_from_world, const Gbr& g) {
+  const int s = 128;
+  Image n(s, s, 3), m(s, s, 1), img(s, s, 3);
+  for (int y = 0; y < s; ++y) {
+    for (int x = 0; x < s; ++x) {
+      const double a = (x + 0.5 - 0.5 * s) / (0.48 * s), b = (y + 0.5 - 0.5 * s) / (0.48 * s);
+      if (a * a + b * b > 0.999) continue;
+      const Vec3 nn(a, b, -std::sqrt(1 - a * a - b * b));
+      const double e = Env(R_view_from_world.transpose() * Reflect<double>(nn));
+      m.at(x, y) = 1;
+      for (int k = 0; k < 3; ++k) {
+        n.at(x, y, k) = static_cast<float>(nn(k));
+        img.at(x, y, k) = static_cast<float>(e * (1.0 + 0.2 * k));
+      }
+    }
+  }
+  std::mt19937_64 rng(1);
+  DistortNormalImage(&n, m, g, 0.0, 0.0, rng);
+  return EstimateRm(n, img, m, RmEstimateOptions{});
+}
+
+TEST(RmAlign, RecoversEtaFromTheRmsAgreement) {
+  const Mat3 R21 = RotationFromAxisAngle(Vec3(0.4, -0.7, 0.3).normalized() * DegToRad(30.0));
+  const Gbr g1{0.2, -0.1, 1.2}, g2{-0.15, 0.25, 0.85};
+  const RmGrid rm1 = SphereRm(Mat3::Identity(), g1), rm2 = SphereRm(R21.transpose(), g2);
+  Step1Model m;
+  m.G21 = GbrInverseTranspose(g1) * R21 * GbrMatrix(g2).transpose();
+  ASSERT_TRUE(NormalizeG21(&m.G21, &m.angles));
+  const RmAlignResult a = AlignRmsOverEta(m, rm1, rm2);
+  ASSERT_TRUE(a.ok);
+  const auto d = DecomposeG21(m.G21, m.angles.phi, a.eta, m.angles.theta);
+  ASSERT_TRUE(d.has_value());
+  EXPECT_LT(RotationErrorDeg(d->R21, R21), 0.5);
+  EXPECT_GT(a.correlation, 0.95);
+  EXPECT_LT(a.second_best, a.correlation - 0.05);  // a clear peak
+  ASSERT_GT(a.corrs.size(), 100u);
+  for (const ReflectionCorr& c : a.corrs) {  // the rows agree with the true geometry
+    const Vec3 l2_true = R21.transpose() * Reflect<double>(GbrUndistort(c.n1, g1));
+    EXPECT_LT(RadToDeg(AngleBetween(l2_true, Reflect<double>(GbrUndistort(c.n2, g2)))), 1.0);
+  }
+}
+
+TEST(RmAlign, BadInputs) {
+  Step1Model m;
+  EXPECT_THROW(AlignRmsOverEta(m, RmGrid{}, RmGrid{}), std::invalid_argument);
+  const RmGrid a = MakeRmGrid(RmLayout::kReflection, 64), b = MakeRmGrid(RmLayout::kNormal, 64);
+  EXPECT_THROW(AlignRmsOverEta(m, a, b), std::invalid_argument);
+  EXPECT_FALSE(AlignRmsOverEta(m, a, a).ok);  // nothing observed
+}
+
+TEST(RmSift, MatchesAnEnvironmentRotatedAboutTheViewAxis) {
+  // A rotation about the view axis rotates the RM image about its centre.
+  const double ang = DegToRad(25.0);
+  const Mat3 Rz = Eigen::AngleAxisd(ang, Vec3::UnitZ()).toRotationMatrix();
+  const RmGrid rm1 = SphereRm(Mat3::Identity(), Gbr{}), rm2 = SphereRm(Rz, Gbr{});
+  const std::vector<RmKeyMatch> m = MatchRmSift(rm1, rm2);
+  ASSERT_GE(m.size(), 5u);
+  int good = 0;
+  for (const RmKeyMatch& k : m) {
+    const Vec2 c(64.0, 64.0), d = k.p1 - c;
+    const Vec2 e(std::cos(ang) * d.x() - std::sin(ang) * d.y(), std::sin(ang) * d.x() + std::cos(ang) * d.y());
+    good += (c + e - k.p2).norm() < 2.0;
+  }
+  EXPECT_GE(good, 0.8 * m.size()) << good << " of " << m.size();
+  EXPECT_THROW(MatchRmSift(rm1, MakeRmGrid(RmLayout::kReflection, 64)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace reflpose
