@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <filesystem>
 
 #include "reflpose/nn/feature_net.h"
@@ -32,7 +34,10 @@ ViewInput Sphere(int w, int h, double cx, double cy, double r) {
 class Matcher : public ::testing::Test {
  protected:
   void SetUp() override {
-    model_ = (std::filesystem::temp_directory_path() / "reflpose_matcher_test.pt").string();
+    // One file per test and process: ctest runs the tests of this fixture in parallel.
+    const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    model_ = (std::filesystem::temp_directory_path() /
+              ("reflpose_matcher_test_" + name + "_" + std::to_string(::getpid()) + ".pt")).string();
     torch::manual_seed(1);
     FeatureNet net(FeatureNetOptions{});
     SaveFeatureNet(net, model_);
