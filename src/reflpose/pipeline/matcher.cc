@@ -236,10 +236,7 @@ MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipe
   const std::vector<DenseMatch> rm = MatchDense(G1, directions(T1), G2, directions(T2), o.rm_match);
   for (const DenseMatch& d : rm) {
     const Vec2 a(T1(d.i, 0), T1(d.i, 1)), b(T2(d.j, 0), T2(d.j, 1));
-    ReflectionCorr c;
-    c.n1 = NormalOfDisk(DiskOfPixel(static_cast<int>(a.y()), static_cast<int>(a.x()), s), RmLayout::kReflection);
-    c.n2 = NormalOfDisk(DiskOfPixel(static_cast<int>(b.y()), static_cast<int>(b.x()), s), RmLayout::kReflection);
-    r.corrs.reflection.push_back(c);
+    r.corrs.reflection.push_back(ReflectionCorr{normal_at(a), normal_at(b)});
     r.rm_px1.push_back(a);
     r.rm_px2.push_back(b);
   }

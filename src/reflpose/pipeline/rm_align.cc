@@ -8,22 +8,16 @@
 #include "reflpose/core/reflection.h"
 #include "reflpose/core/rm_layout.h"
 #include "reflpose/core/rotation.h"
+#include "reflpose/rmap/rm_features.h"
 #include "reflpose/solver/decomposition.h"
 
 namespace reflpose {
 namespace {
 
-// log(1 + E / c) with c the median luminance of the confident texels.
+// The scale c of log(1 + E / c): the median luminance of the confident texels.
 double RobustScale(const RmGrid& rm, float min_conf) {
-  std::vector<float> v;
-  const int s = rm.size();
-  for (int i = 0; i < s; ++i)
-    for (int j = 0; j < s; ++j)
-      if (rm.InDisk(i, j) && rm.confidence.at(j, i) >= min_conf)
-        v.push_back(0.2126f * rm.rgb.at(j, i, 0) + 0.7152f * rm.rgb.at(j, i, 1) + 0.0722f * rm.rgb.at(j, i, 2));
-  if (v.empty()) return 1.0;
-  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  return std::max(static_cast<double>(v[v.size() / 2]), 1e-9);
+  const double m = RmMedianLuminance(rm, min_conf);
+  return m < 0.0 ? 1.0 : std::max(m, 1e-9);
 }
 
 struct Texel {

@@ -9,8 +9,7 @@
 
 namespace reflpose {
 
-Image RmFeatureInput(const RmGrid& rm, float min_confidence, Image* valid) {
-  if (rm.empty()) throw std::invalid_argument("RmFeatureInput: empty reflectance map");
+double RmMedianLuminance(const RmGrid& rm, float min_confidence) {
   const int s = rm.size();
   std::vector<float> lum;
   for (int i = 0; i < s; ++i) {
@@ -19,11 +18,16 @@ Image RmFeatureInput(const RmGrid& rm, float min_confidence, Image* valid) {
       lum.push_back(0.2126f * rm.rgb.at(j, i, 0) + 0.7152f * rm.rgb.at(j, i, 1) + 0.0722f * rm.rgb.at(j, i, 2));
     }
   }
-  float c = 1.0f;
-  if (!lum.empty()) {
-    std::nth_element(lum.begin(), lum.begin() + lum.size() / 2, lum.end());
-    c = std::max(lum[lum.size() / 2], 1e-6f);
-  }
+  if (lum.empty()) return -1.0;
+  std::nth_element(lum.begin(), lum.begin() + lum.size() / 2, lum.end());
+  return lum[lum.size() / 2];
+}
+
+Image RmFeatureInput(const RmGrid& rm, float min_confidence, Image* valid) {
+  if (rm.empty()) throw std::invalid_argument("RmFeatureInput: empty reflectance map");
+  const int s = rm.size();
+  const double m = RmMedianLuminance(rm, min_confidence);
+  const float c = m < 0.0 ? 1.0f : std::max(static_cast<float>(m), 1e-6f);
   Image out(s, s, kRmFeatureChannels);
   if (valid) *valid = Image(s, s, 1);
   for (int i = 0; i < s; ++i) {

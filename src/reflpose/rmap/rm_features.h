@@ -13,6 +13,10 @@ namespace reflpose {
 
 constexpr int kRmFeatureChannels = 10;
 
+// Median luminance (Rec. 709 weights) of the on-disk texels with confidence >= min_confidence;
+// -1 when there is none. The robust scale c of the RM input and of the RM alignment.
+double RmMedianLuminance(const RmGrid& rm, float min_confidence);
+
 // `valid` (optional) gets S x S x 1: 1 where the texel is on the disk and its confidence is
 // at least min_confidence (the texels matched), else 0. Throws std::invalid_argument on an
 // empty grid.
