@@ -36,16 +36,12 @@ EtaScore Score(const Step1Model& m, double eta, const std::vector<Texel>& t1, co
   EtaScore sc;
   const auto d = DecomposeG21(m.G21, m.angles.phi, eta, m.angles.theta);
   if (!d) return sc;
-  const Mat3 Rt = d->R21.transpose();
   double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
   int n = 0;
   for (size_t k = 0; k < t1.size(); ++k) {
-    const Vec3 n1 = GbrUndistort(t1[k].n, d->g1);
-    const Vec3 l2 = Rt * Reflect<double>(n1);
-    const Vec3 h = l2 + OmegaO();
-    if (h.norm() < 1e-6) continue;
-    const Vec3 n2 = GbrDistort(h.normalized(), d->g2);
-    if (n2.z() >= -1e-6) continue;
+    const std::optional<Vec3> t = TransferReflectionNormal(t1[k].n, d->g1, d->R21, d->g2);
+    if (!t) continue;
+    const Vec3& n2 = *t;
     if (rm2.LookupConfidence(n2) < o.min_confidence) continue;
     const Vec3 e = rm2.Lookup(n2);
     for (int ch = 0; ch < 3; ++ch) {
@@ -70,6 +66,16 @@ EtaScore Score(const Step1Model& m, double eta, const std::vector<Texel>& t1, co
 }
 
 }  // namespace
+
+std::optional<Vec3> TransferReflectionNormal(const Vec3& n1_distorted, const Gbr& g1, const Mat3& R21, const Gbr& g2) {
+  const Mat3 Rt = R21.transpose();  // materialised, as before the helper existed (same rounding)
+  const Vec3 l2 = Rt * Reflect<double>(GbrUndistort(n1_distorted, g1));
+  const Vec3 h = l2 + OmegaO();
+  if (h.norm() < 1e-6) return std::nullopt;
+  const Vec3 n2 = GbrDistort(h.normalized(), g2);
+  if (n2.z() >= -1e-6) return std::nullopt;  // not visible in view 2
+  return n2;
+}
 
 RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& o) {
   if (rm1.empty() || rm2.empty() || rm1.size() != rm2.size()) throw std::invalid_argument("RM alignment: RMs must be non-empty and of one size");

@@ -8,6 +8,7 @@
 // texels observed in both) wins; its texel pairs become reflection correspondences.
 #pragma once
 
+#include <optional>
 #include <vector>
 
 #include "reflpose/core/types.h"
@@ -42,6 +43,12 @@ struct RmAlignResult {
   std::vector<Vec2> px1, px2;            // their texel coordinates (+0.5 centres)
   std::vector<double> sweep;             // correlation per coarse eta (-1: none)
 };
+
+// The texel map above for one distorted view-1 normal: the distorted view-2 normal that
+// mirrors the same environment direction, or nothing when it is not visible in view 2.
+// Shared by the eta sweep and the RM training sampler's ground truth.
+std::optional<Vec3> TransferReflectionNormal(const Vec3& n1_distorted, const Gbr& g1, const Mat3& R21,
+                                             const Gbr& g2);
 
 // rm1, rm2 in the reflection layout, of one size (std::invalid_argument otherwise).
 RmAlignResult AlignRmsOverEta(const Step1Model& step1, const RmGrid& rm1, const RmGrid& rm2,

@@ -9,6 +9,7 @@
 #include "reflpose/core/rm_layout.h"
 #include "reflpose/core/rotation.h"
 #include "reflpose/pipeline/distortion.h"
+#include "reflpose/pipeline/rm_align.h"
 #include "reflpose/rmap/rm_features.h"
 
 namespace reflpose {
@@ -49,12 +50,9 @@ FeatureSampleFn MakeRmSampler(const std::vector<FeatureTrainingPair>& pairs, con
       for (int j = 0; j < s; ++j) {
         if (valid[0].at(j, i) < 0.5f) continue;
         const Vec3 n1d = NormalOfDisk(DiskOfPixel(i, j, s), RmLayout::kReflection);
-        const Vec3 n1 = GbrUndistort(rz1 * n1d, g[0]);
-        const Vec3 l2 = p.R21.transpose() * Reflect<double>(n1);
-        const Vec3 h = l2 + OmegaO();
-        if (h.norm() < 1e-6) continue;
-        const Vec3 n2d = rz2 * GbrDistort(h.normalized(), g[1]);
-        if (n2d.z() >= -1e-6) continue;  // not visible in view 2
+        const std::optional<Vec3> t = TransferReflectionNormal(rz1 * n1d, g[0], p.R21, g[1]);
+        if (!t) continue;  // not visible in view 2
+        const Vec3 n2d = rz2 * *t;
         const Vec2 px = PixelOfDisk(DiskOfNormal(n2d, RmLayout::kReflection), s);
         const int x = static_cast<int>(std::lround(px.x())), y = static_cast<int>(std::lround(px.y()));
         if (x < 0 || y < 0 || x >= s || y >= s || valid[1].at(x, y) < 0.5f) continue;
