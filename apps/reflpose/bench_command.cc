@@ -5,11 +5,18 @@
 #include <filesystem>
 #include <memory>
 
+#include <chrono>
+
 #include "commands.h"
+#include "reflpose/pipeline/shape_bench.h"
 #include "reflpose/io/json_util.h"
 #include "reflpose/io/plot.h"
 #include "reflpose/pipeline/match_bench.h"
 #include "reflpose/pipeline/solver_study.h"
+
+#ifndef REFLPOSE_SOURCE_DIR
+#define REFLPOSE_SOURCE_DIR "."
+#endif
 
 namespace reflpose::cli {
 namespace {
@@ -210,6 +217,96 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   if (!a.out.empty()) WriteJsonFile(j, a.out);
 }
 
+struct BenchShapeArgs {
+  std::string pairs, model = std::string(REFLPOSE_SOURCE_DIR) + "/models/sfs/model.pt", out, viz;
+  int max_pairs = 0, viz_count = 6, threads = 2, iterations = 0;
+  bool force = false, no_integrate = false, silhouette = false;
+};
+
+void RunBenchShape(const BenchShapeArgs& a) {
+  if (!a.out.empty()) CheckOutputFile(a.out, a.force);
+  if (!a.viz.empty()) CheckOutputFile(a.viz, a.force);
+  ShapeBenchOptions o;
+  o.model = a.silhouette ? "" : a.model;
+  o.max_pairs = a.max_pairs;
+  o.integrate = !a.no_integrate;
+  o.viz_path = a.viz;
+  o.viz_count = a.viz_count;
+  o.threads = a.threads;
+  o.iterations = a.iterations;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<ShapeViewResult> res = RunShapeBench(a.pairs, o, [](int i, int n) {
+    std::fprintf(stderr, "\rview %d/%d", i, n);
+    if (i == n) std::fprintf(stderr, "\n");
+  });
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  nlohmann::json j;
+  j["pairs_dir"] = a.pairs;
+  j["model"] = o.model.empty() ? "silhouette" : o.model;
+  auto errs = [](const ShapeErrors& e) {
+    return nlohmann::json{{"raw_deg", e.raw_deg}, {"gbr_deg", e.gbr_deg}, {"rm_raw", e.rm_raw}, {"rm_gbr", e.rm_gbr},
+                          {"gbr", {e.gbr.mu, e.gbr.nu, e.gbr.lambda}}};
+  };
+  struct Acc {
+    std::vector<double> raw, gbr, rm_raw, rm_gbr;
+    void Add(const ShapeErrors& e) {
+      raw.push_back(e.raw_deg);
+      gbr.push_back(e.gbr_deg);
+      if (e.rm_raw >= 0) rm_raw.push_back(e.rm_raw);
+      if (e.rm_gbr >= 0) rm_gbr.push_back(e.rm_gbr);
+    }
+  } net, fit, base, splat;
+  double tn = 0.0, tf = 0.0;
+  for (const ShapeViewResult& r : res) {
+    nlohmann::json row = {{"pair", r.pair}, {"view", r.view}, {"silhouette", errs(r.base)}};
+    base.Add(r.base);
+    if (!o.model.empty()) {
+      row["network"] = errs(r.net);
+      row["network_splat_rm"] = errs(r.net_splat);
+      net.Add(r.net);
+      splat.Add(r.net_splat);
+      if (o.integrate) {
+        row["integrated"] = errs(r.fit);
+        fit.Add(r.fit);
+      }
+    }
+    row["time_net_s"] = r.time_net_s;
+    row["time_fit_s"] = r.time_fit_s;
+    tn += r.time_net_s;
+    tf += r.time_fit_s;
+    j["views"].push_back(row);
+  }
+  auto mean = [](const std::vector<double>& v) {
+    return v.empty() ? -1.0 : std::accumulate(v.begin(), v.end(), 0.0) / v.size();
+  };
+  const double n = std::max<size_t>(1, res.size());
+  std::printf("%zu views of %s (crop %d px; normal errors [deg] mean / median; RM relative L1 where observed)\n",
+              res.size(), a.pairs.c_str(), o.work_size);
+  std::printf("  %-12s %16s %16s %10s %10s\n", "method", "raw", "after GBR", "RM raw", "RM GBR");
+  auto line = [&](const char* name, const Acc& x, const char* key) {
+    std::printf("  %-12s %7.2f / %6.2f %7.2f / %6.2f %10.3f %10.3f\n", name, mean(x.raw), Quantile(x.raw, 0.5),
+                mean(x.gbr), Quantile(x.gbr, 0.5), mean(x.rm_raw), mean(x.rm_gbr));
+    j["summary"][key] = {{"mean_raw_deg", mean(x.raw)}, {"median_raw_deg", Quantile(x.raw, 0.5)},
+                         {"mean_gbr_deg", mean(x.gbr)}, {"median_gbr_deg", Quantile(x.gbr, 0.5)},
+                         {"mean_rm_raw", mean(x.rm_raw)}, {"mean_rm_gbr", mean(x.rm_gbr)}};
+  };
+  line("silhouette", base, "silhouette");
+  if (!o.model.empty()) {
+    line("network", net, "network");
+    line("net+splatRM", splat, "network_splat_rm");
+    if (o.integrate) line("integrated", fit, "integrated");
+    std::printf("  network vs silhouette: raw %+.2f deg, after GBR %+.2f deg, RM raw %+.3f, RM GBR %+.3f\n",
+                mean(net.raw) - mean(base.raw), mean(net.gbr) - mean(base.gbr), mean(net.rm_raw) - mean(base.rm_raw),
+                mean(net.rm_gbr) - mean(base.rm_gbr));
+  }
+  std::printf("  time per view: networks %.2f s, depth fit %.2f s (wall %.0f s in all)\n", tn / n, tf / n, wall);
+  j["summary"]["views"] = res.size();
+  j["summary"]["mean_time_net_s"] = tn / n;
+  j["summary"]["mean_time_fit_s"] = tf / n;
+  if (!a.out.empty()) WriteJsonFile(j, a.out);
+  if (!a.viz.empty()) std::printf("wrote %s\n", a.viz.c_str());
+}
+
 }  // namespace
 
 void RegisterBenchCommand(CLI::App& app) {
@@ -249,6 +346,21 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--out", m->out, "per-pair JSON");
   ms->add_flag("--force", m->force, "overwrite --out");
   ms->callback([m]() { RunBenchMatch(*m); });
+
+  auto sh = std::make_shared<BenchShapeArgs>();
+  CLI::App* ss = bench->add_subcommand("shape", "Single-view normal and RM accuracy on pairs with ground-truth normals, against the silhouette baseline");
+  ss->add_option("--pairs", sh->pairs, "directory of pair directories (with normal{1,2}.exr)")->required();
+  ss->add_option("--model", sh->model, "single-view model (.pt)")->capture_default_str();
+  ss->add_option("--max-pairs", sh->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
+  ss->add_option("--iterations", sh->iterations, "RM / normal alternations (0 = the model's)")->capture_default_str();
+  ss->add_option("--threads", sh->threads, "torch threads")->capture_default_str();
+  ss->add_option("--viz", sh->viz, "figure PNG of the first views (image, GT, predictions, RMs)");
+  ss->add_option("--viz-count", sh->viz_count, "views in the figure")->capture_default_str();
+  ss->add_flag("--no-integrate", sh->no_integrate, "skip the depth-grid fit");
+  ss->add_flag("--silhouette", sh->silhouette, "baseline only (no model)");
+  ss->add_option("--out", sh->out, "per-view JSON");
+  ss->add_flag("--force", sh->force, "overwrite --out / --viz");
+  ss->callback([sh]() { RunBenchShape(*sh); });
 }
 
 }  // namespace reflpose::cli

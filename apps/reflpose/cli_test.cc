@@ -13,6 +13,7 @@
 
 #include "reflpose/core/rotation.h"
 #include "reflpose/io/corrs_io.h"
+#include "reflpose/io/image_io.h"
 #include "reflpose/io/json_util.h"
 #include "reflpose/solver/synthetic.h"
 
@@ -109,6 +110,43 @@ TEST_F(Cli, SolveRefusesToOverwrite) {
   std::string content((std::istreambuf_iterator<char>(in)), {});
   EXPECT_EQ(content, "keep me");
   EXPECT_EQ(Exec("solve --quiet --force --corrs " + P("s.corrs.json") + " --out " + existing).code, 0);
+}
+
+TEST_F(Cli, ShapeBadInputs) {
+  Image img(64, 48, 3, 0.5f), mask(64, 48, 1), small(32, 32, 1, 1.0f);
+  for (int y = 4; y < 44; ++y)
+    for (int x = 10; x < 54; ++x) mask.at(x, y) = 1.0f;
+  WritePng(P("img.png"), img);
+  WriteMask(P("mask.png"), mask);
+  WriteMask(P("small.png"), small);
+  WriteMask(P("empty.png"), Image(64, 48, 1));
+  Image nan = img;
+  nan.at(20, 20, 0) = std::nanf("");
+  WriteExr(P("nan.exr"), nan);
+  const std::string out = " --out " + P("out");
+  ExpectOneLineError("shape --image " + P("none.png") + " --mask " + P("mask.png") + out, "none.png");
+  ExpectOneLineError("shape --image " + P("img.png") + " --mask " + P("small.png") + out, "mask is 32x32 but the image is 64x48");
+  ExpectOneLineError("shape --image " + P("img.png") + " --mask " + P("empty.png") + out, "object pixels");
+  ExpectOneLineError("shape --image " + P("nan.exr") + " --mask " + P("mask.png") + out, "NaN or Inf");
+  ExpectOneLineError("shape --image " + P("img.png") + " --mask " + P("mask.png") + " --model " + P("none.pt") + out,
+                     "model file not found");
+  fs::create_directories(P("out"));
+  Write("out/keep.txt", "user file");
+  ExpectOneLineError("shape --silhouette --image " + P("img.png") + " --mask " + P("mask.png") + out, "not empty");
+  EXPECT_TRUE(fs::exists(P("out/keep.txt")));
+}
+
+TEST_F(Cli, ShapeSilhouetteBaselineWritesOutputs) {
+  Image img(64, 48, 3, 0.5f), mask(64, 48, 1);
+  for (int y = 4; y < 44; ++y)
+    for (int x = 10; x < 54; ++x) mask.at(x, y) = 1.0f;
+  WritePng(P("img.png"), img);
+  WriteMask(P("mask.png"), mask);
+  const ExecResult r = Exec("shape --silhouette --image " + P("img.png") + " --mask " + P("mask.png") + " --out " + P("o"));
+  EXPECT_EQ(r.code, 0) << r.out;
+  for (const char* f : {"normal.exr", "normal.png", "rm_reflection.exr", "rm_normal.exr", "depth.exr", "shape.ply", "shape.json"}) {
+    EXPECT_TRUE(fs::exists(P(std::string("o/") + f))) << f;
+  }
 }
 
 TEST_F(Cli, NoReflectionRowsWritesStepOneAndExitsZero) {

@@ -24,8 +24,11 @@ void RegisterTrainCommand(CLI::App& app);
 void RegisterMatchCommand(CLI::App& app);
 void RegisterRenderCommand(CLI::App& app);   // render_command.cc (render module)
 void RegisterDatasetCommand(CLI::App& app);  // dataset_command.cc (render module)
+void RegisterShapeCommand(CLI::App& app);
 
 // Refuses to overwrite an existing file unless force is set.
 void CheckOutputFile(const std::string& path, bool force);
+// Creates an output directory; refuses one that holds files unless force is set.
+void PrepareOutputDir(const std::string& dir, bool force);
 
 }  // namespace reflpose::cli

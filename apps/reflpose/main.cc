@@ -24,6 +24,16 @@ void CheckOutputFile(const std::string& path, bool force) {
   }
 }
 
+void PrepareOutputDir(const std::string& dir, bool force) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) throw CommandError(dir + " exists and is not a directory");
+  if (fs::exists(dir, ec) && !fs::is_empty(dir, ec) && !force)
+    throw CommandError("output directory " + dir + " is not empty; pass --force to write into it");
+  fs::create_directories(dir, ec);
+  if (ec) throw CommandError("cannot create output directory " + dir + ": " + ec.message());
+}
+
 }  // namespace reflpose::cli
 
 int main(int argc, char** argv) {
@@ -41,6 +51,7 @@ int main(int argc, char** argv) {
   reflpose::cli::RegisterMatchCommand(app);
   reflpose::cli::RegisterRenderCommand(app);
   reflpose::cli::RegisterDatasetCommand(app);
+  reflpose::cli::RegisterShapeCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

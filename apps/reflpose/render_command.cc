@@ -26,15 +26,6 @@ struct RenderArgs {
   int rm_res = 0, rm_samples = 0, supersampling = 0;
 };
 
-void PrepareOutputDir(const std::string& dir, bool force) {
-  std::error_code ec;
-  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) throw CommandError(dir + " exists and is not a directory");
-  if (fs::exists(dir, ec) && !fs::is_empty(dir, ec) && !force)
-    throw CommandError("output directory " + dir + " is not empty; pass --force to write into it");
-  fs::create_directories(dir, ec);
-  if (ec) throw CommandError("cannot create output directory " + dir + ": " + ec.message());
-}
-
 void WriteCompare(const RenderArgs& a, const Scene& scene, const PairRender& pr) {
   json report;
   for (int k = 1; k <= 2; ++k) {

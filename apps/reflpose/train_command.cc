@@ -7,6 +7,7 @@
 
 #include "commands.h"
 #include "reflpose/pipeline/rm_training.h"
+#include "reflpose/pipeline/sfs_data.h"
 #include "reflpose/pipeline/training_data.h"
 #include "reflpose/rmap/rm_features.h"
 
@@ -71,11 +72,89 @@ void RunTrainFeatures(const TrainFeatureArgs& a) {
               r.steps_done, r.last_loss, r.val_precision, r.wall_s, a.out.c_str());
 }
 
+struct TrainSfsArgs {
+  std::string data, val, out, checkpoint_dir;
+  int max_pairs = 0, val_pairs = 16, work_size = 128;
+  double init_smoothing = kSilhouetteSmoothing;
+  bool no_flips = false, force = false;
+  SfsTrainOptions o;
+};
+
+void RunTrainSfs(const TrainSfsArgs& a) {
+  CheckOutputFile(a.out, a.force);
+  SfsTrainOptions o = a.o;
+  o.flips = !a.no_flips;
+  o.checkpoint_dir = a.checkpoint_dir;
+  const std::string bad = o.Check();
+  if (!bad.empty()) throw CommandError("invalid option: " + bad);
+  if (a.work_size < 32 || a.work_size % 8 != 0) throw CommandError("--work-size must be >= 32 and divisible by 8");
+  auto prog = [](const char* what) {
+    return [what](int i, int n) {
+      if (i % 50 == 0 || i == n) std::fprintf(stderr, "\rloading %s pairs: %d/%d", what, i, n);
+      if (i == n) std::fprintf(stderr, "\n");
+    };
+  };
+  const int rm_size = SfsDefaultRmSize();
+  auto views = [](const std::vector<SfsDataView>& d) {
+    std::vector<SfsView> v;
+    for (const auto& x : d) v.push_back(x.view);
+    return v;
+  };
+  if (!(a.init_smoothing >= 0)) throw CommandError("--init-smoothing must be >= 0");
+  const auto train = views(LoadSfsViews(a.data, a.max_pairs, a.work_size, rm_size, true, prog("training"), a.init_smoothing));
+  std::vector<SfsView> val;
+  if (!a.val.empty()) {
+    val = views(LoadSfsViews(a.val, a.val_pairs, a.work_size, rm_size, true, prog("validation"), a.init_smoothing));
+  }
+  std::printf("training single-view networks on %zu views (%zu validation), %d steps of %d views, %d iterations, flips %s\n",
+              train.size(), val.size(), o.steps, o.batch, o.iterations, o.flips ? "on" : "off");
+  std::fflush(stdout);
+  auto log = [](const std::string& l) {
+    std::printf("%s\n", l.c_str());
+    std::fflush(stdout);
+  };
+  const SfsTrainReport r = TrainSfsNet(train, val, o, a.out, log);
+  if (r.interrupted) {
+    std::printf("interrupted at step %d; checkpoint written to %s (rerun the same command to resume)\n",
+                r.steps_done, a.checkpoint_dir.c_str());
+    throw CommandError("training interrupted", 130);
+  }
+  std::printf("done: %d steps, last loss %.4f, validation mean normal error %.2f deg, %.0f s; wrote %s\n", r.steps_done,
+              r.last_loss, r.val_error_deg, r.wall_s, a.out.c_str());
+}
+
+void RegisterTrainSfs(CLI::App* train) {
+  auto a = std::make_shared<TrainSfsArgs>();
+  CLI::App* sub = train->add_subcommand("sfs", "Supervised training of the single-view RM and normal networks");
+  sub->add_option("--data", a->data, "training split (reflpose dataset output, with normals and RMs)")->required();
+  sub->add_option("--val", a->val, "validation split (mean normal error)");
+  sub->add_option("--val-pairs", a->val_pairs, "validation pairs used")->capture_default_str();
+  sub->add_option("--max-pairs", a->max_pairs, "use at most this many training pairs (0 = all)")->capture_default_str();
+  sub->add_option("--out", a->out, "output model (.pt, with a .json sidecar)")->required();
+  sub->add_option("--checkpoint-dir", a->checkpoint_dir, "checkpoints; an existing one is resumed");
+  sub->add_option("--steps", a->o.steps, "total optimiser steps")->capture_default_str();
+  sub->add_option("--batch", a->o.batch, "views per step")->capture_default_str();
+  sub->add_option("--lr", a->o.learning_rate, "Adam learning rate")->capture_default_str();
+  sub->add_option("--rm-weight", a->o.rm_weight, "weight of the RM loss")->capture_default_str();
+  sub->add_option("--iterations", a->o.iterations, "unrolled RM / normal alternations")->capture_default_str();
+  sub->add_option("--teacher-rm", a->o.teacher_rm_prob, "probability that the normal network sees the ground-truth RM")->capture_default_str();
+  sub->add_option("--work-size", a->work_size, "crop side [px] (as `reflpose shape`)")->capture_default_str();
+  sub->add_option("--threads", a->o.threads, "torch threads")->capture_default_str();
+  sub->add_option("--seed", a->o.seed, "seed")->capture_default_str();
+  sub->add_option("--val-every", a->o.val_every, "validation interval [steps]")->capture_default_str();
+  sub->add_option("--checkpoint-every", a->o.checkpoint_every, "checkpoint interval [steps]")->capture_default_str();
+  sub->add_option("--init-smoothing", a->init_smoothing, "smoothing of the silhouette's starting normals (sigma / object radius; 0 = none)")->capture_default_str();
+  sub->add_flag("--no-flips", a->no_flips, "disable flip augmentation");
+  sub->add_flag("--force", a->force, "overwrite --out");
+  sub->callback([a]() { RunTrainSfs(*a); });
+}
+
 }  // namespace
 
 void RegisterTrainCommand(CLI::App& app) {
-  CLI::App* train = app.add_subcommand("train", "Train networks (feature extractors)");
+  CLI::App* train = app.add_subcommand("train", "Train networks (feature extractors, single-view networks)");
   train->require_subcommand(1);
+  RegisterTrainSfs(train);
   auto a = std::make_shared<TrainFeatureArgs>();
   CLI::App* sub = train->add_subcommand("features", "Contrastive (InfoNCE) training of correspondence features");
   sub->add_option("--kind", a->kind, "normal (normal-map extractor) or rmap")->check(CLI::IsMember({"normal", "rmap"}))->capture_default_str();

@@ -1,5 +1,7 @@
 #include "reflpose/io/match_viz.h"
 
+#include "reflpose/io/display.h"
+
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgcodecs.hpp>
@@ -10,29 +12,11 @@ namespace reflpose {
 namespace {
 
 cv::Mat ToBgr(const Image& im, bool normal_map, int height) {
-  cv::Mat m(im.height, im.width, CV_8UC3, cv::Scalar(0, 0, 0));
-  std::vector<float> lum;
-  if (!normal_map) {
-    for (int y = 0; y < im.height; ++y)
-      for (int x = 0; x < im.width; ++x) lum.push_back(im.at(x, y, 0) + im.at(x, y, 1) + im.at(x, y, 2));
-    std::sort(lum.begin(), lum.end());
-  }
-  const float white = lum.empty() ? 1.0f : std::max(1e-6f, lum[static_cast<size_t>(0.99 * (lum.size() - 1))] / 3.0f);
-  for (int y = 0; y < im.height; ++y) {
-    for (int x = 0; x < im.width; ++x) {
-      cv::Vec3b& px = m.at<cv::Vec3b>(y, x);
-      for (int c = 0; c < 3; ++c) {
-        const float v = im.at(x, y, std::min(c, im.channels - 1));
-        float t;
-        if (normal_map) {
-          t = (v == 0.0f && im.at(x, y, 0) == 0.0f && im.at(x, y, 1) == 0.0f) ? 0.0f : 0.5f * (v + 1.0f);
-        } else {
-          t = std::pow(std::clamp(v / white, 0.0f, 1.0f), 1.0f / 2.2f);
-        }
-        px[2 - c] = static_cast<unsigned char>(std::lround(255.0f * std::clamp(t, 0.0f, 1.0f)));
-      }
-    }
-  }
+  const Image d = DisplayRgb(im, normal_map);
+  cv::Mat m(d.height, d.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  for (int y = 0; y < d.height; ++y)
+    for (int x = 0; x < d.width; ++x)
+      for (int c = 0; c < 3; ++c) m.at<cv::Vec3b>(y, x)[2 - c] = static_cast<unsigned char>(std::lround(255.0f * d.at(x, y, c)));
   cv::Mat out;
   cv::resize(m, out, cv::Size(std::max(1, im.width * height / std::max(1, im.height)), height), 0, 0, cv::INTER_NEAREST);
   return out;

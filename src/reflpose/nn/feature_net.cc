@@ -1,5 +1,7 @@
 #include "reflpose/nn/feature_net.h"
 
+#include "reflpose/nn/checkpoint.h"
+
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -84,27 +86,14 @@ void SaveFeatureNet(FeatureNet& net, const std::string& path) {
 }
 
 FeatureNet LoadFeatureNet(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw std::runtime_error(path + ": model file not found");
-  std::ifstream in(path + ".json");
-  if (!in) throw std::runtime_error(path + ".json: model options file not found");
-  FeatureNetOptions o;
-  try {
-    const nlohmann::json j = nlohmann::json::parse(in);
+  return checkpoint::LoadWithSidecar<FeatureNet, FeatureNetOptions>(path, [](const nlohmann::json& j) {
+    FeatureNetOptions o;
     o.in_channels = j.at("in_channels");
     o.out_channels = j.at("out_channels");
     o.widths = j.at("widths").get<std::vector<int>>();
     o.mid_channels = j.at("mid_channels");
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ".json: malformed model options (" + std::string(e.what()) + ")");
-  }
-  FeatureNet net(o);
-  try {
-    torch::load(net, path);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(path + ": weights do not fit the options in " + path + ".json");
-  }
-  net->eval();
-  return net;
+    return o;
+  });
 }
 
 }  // namespace reflpose

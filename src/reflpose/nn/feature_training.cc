@@ -11,35 +11,20 @@
 #include <random>
 #include <stdexcept>
 
+#include "reflpose/nn/checkpoint.h"
 #include "reflpose/nn/feature_net.h"
+#include "reflpose/nn/train_util.h"
 
 namespace reflpose {
 namespace {
 
 namespace F = torch::nn::functional;
-std::atomic<bool> g_stop{false};
-void OnSignal(int) { g_stop = true; }
-
-uint64_t Mix(uint64_t a, uint64_t b) {
-  uint64_t z = a * 0x9E3779B97F4A7C15ull + b + 0x632BE59BD9B4E019ull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
+using train_util::Mix;
 
 struct PairTensors {
   torch::Tensor n1, n2, m1, m2;  // 3xHxW, 1xHxW
   torch::Tensor uv;              // N x 4 (u1, v1, u2, v2) [px]
 };
-
-torch::Tensor ImageToTensor(const Image& im, int channels) {
-  torch::Tensor t = torch::zeros({channels, im.height, im.width});
-  auto a = t.accessor<float, 3>();
-  for (int y = 0; y < im.height; ++y)
-    for (int x = 0; x < im.width; ++x)
-      for (int c = 0; c < channels; ++c) a[c][y][x] = im.at(x, y, std::min(c, im.channels - 1));
-  return t;
-}
 
 PairTensors ToTensors(const FeatureTrainingPair& p) {
   if (p.normal1.width != p.normal2.width || p.normal1.height != p.normal2.height ||
@@ -287,27 +272,12 @@ FeatureTrainReport TrainLoop(int in_channels, const std::function<Sample(std::mt
   no.in_channels = in_channels;
   FeatureNet net(no);
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(o.learning_rate));
-  int step = 0;
+  int step = checkpoint::Resume(o.checkpoint_dir, net, opt, log);
   const fs::path ck(o.checkpoint_dir);
-  if (!o.checkpoint_dir.empty()) {
-    fs::create_directories(ck);
-    if (fs::exists(ck / "state.json")) {
-      std::ifstream in(ck / "state.json");
-      step = nlohmann::json::parse(in).at("step").get<int>();
-      torch::load(net, (ck / "model.pt").string());
-      torch::load(opt, (ck / "optim.pt").string());
-      log("resumed from " + (ck / "state.json").string() + " at step " + std::to_string(step));
-    }
-  }
   auto save_checkpoint = [&]() {
-    if (o.checkpoint_dir.empty()) return;
-    SaveFeatureNet(net, (ck / "model.pt").string());  // loadable as a model (+ .json)
-    torch::save(opt, (ck / "optim.pt").string());
-    std::ofstream(ck / "state.json") << nlohmann::json{{"step", step}}.dump() << "\n";
+    checkpoint::Save(o.checkpoint_dir, [&](const std::string& p) { SaveFeatureNet(net, p); }, opt, step);
   };
-  g_stop = false;
-  auto old_int = std::signal(SIGINT, OnSignal);
-  auto old_term = std::signal(SIGTERM, OnSignal);
+  train_util::StopOnSignal stop;
 
   FeatureTrainReport rep;
   const auto t0 = std::chrono::steady_clock::now();
@@ -315,7 +285,7 @@ FeatureTrainReport TrainLoop(int in_channels, const std::function<Sample(std::mt
   double window = 0.0;
   int window_n = 0;
   net->train();
-  while (step < o.steps && !g_stop) {
+  while (step < o.steps && !stop.stopped()) {
     std::mt19937_64 rng(Mix(o.seed, step));
     torch::manual_seed(Mix(o.seed, step) & 0x7fffffff);
     std::vector<Sample> batch;
@@ -365,9 +335,7 @@ FeatureTrainReport TrainLoop(int in_channels, const std::function<Sample(std::mt
       }
     }
   }
-  std::signal(SIGINT, old_int);
-  std::signal(SIGTERM, old_term);
-  rep.interrupted = g_stop;
+  rep.interrupted = stop.stopped();
   save_checkpoint();
   rep.steps_done = step;
   rep.val_precision = precision(net);

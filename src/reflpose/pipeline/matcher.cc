@@ -50,14 +50,17 @@ MatchPipelineOptions::MatchPipelineOptions() {
   rm_match.mutual_radius = std::sqrt(2.0 - 2.0 * 0.9);  // direction cosine >= 0.9
 }
 
-void ValidateViewInput(const ViewInput& v, const std::string& name, int min_mask_pixels) {
+void ValidateViewInput(const ViewInput& v, const std::string& name, int min_mask_pixels, bool require_normals) {
   auto bad = [&](const std::string& w) { throw std::invalid_argument(name + ": " + w); };
-  if (v.image.empty() || v.mask.empty() || v.normals.empty()) bad("empty image, mask or normal map");
+  if (v.image.empty() || v.mask.empty()) bad("empty image or mask");
+  if (v.mask.channels != 1) bad("mask must have one channel");
+  if (require_normals && v.normals.empty()) bad("empty normal map");
+  const bool normals = !v.normals.empty();
   if (v.mask.width != v.image.width || v.mask.height != v.image.height) {
     bad("mask is " + std::to_string(v.mask.width) + "x" + std::to_string(v.mask.height) + " but the image is " +
         std::to_string(v.image.width) + "x" + std::to_string(v.image.height));
   }
-  if (v.normals.width != v.image.width || v.normals.height != v.image.height) {
+  if (normals && (v.normals.width != v.image.width || v.normals.height != v.image.height)) {
     bad("normal map is " + std::to_string(v.normals.width) + "x" + std::to_string(v.normals.height) +
         " but the image is " + std::to_string(v.image.width) + "x" + std::to_string(v.image.height));
   }
@@ -69,6 +72,7 @@ void ValidateViewInput(const ViewInput& v, const std::string& name, int min_mask
       }
       if (!(v.mask.at(x, y) > 0.5f)) continue;
       ++n;
+      if (!normals) continue;
       const Vec3 nn(v.normals.at(x, y, 0), v.normals.at(x, y, 1), v.normals.at(x, y, 2));
       if (!nn.allFinite()) bad("non-finite normal at (" + std::to_string(x) + ", " + std::to_string(y) + ")");
       const double len = nn.norm();
@@ -98,7 +102,8 @@ ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop) {
   ViewInput out;
   out.image = Image(size, size, 3);
   out.mask = Image(size, size, 1);
-  out.normals = Image(size, size, 3);
+  const bool normals = !v.normals.empty();
+  if (normals) out.normals = Image(size, size, 3);
   for (int y = 0; y < size; ++y) {
     for (int x = 0; x < size; ++x) {
       const Vec2 p = crop->ToInput(Vec2(x + 0.5, y + 0.5));
@@ -106,14 +111,17 @@ ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop) {
       Bilinear(v.mask, p.x(), p.y(), m);
       if (!(m[0] > 0.5f)) continue;
       Bilinear(v.image, p.x(), p.y(), c);
-      Bilinear(v.normals, p.x(), p.y(), n);
-      Vec3 nn(n[0], n[1], n[2]);
-      if (nn.norm() < 1e-6) continue;
-      nn.normalize();
+      Vec3 nn(0.0, 0.0, -1.0);
+      if (normals) {
+        Bilinear(v.normals, p.x(), p.y(), n);
+        nn = Vec3(n[0], n[1], n[2]);
+        if (nn.norm() < 1e-6) continue;
+        nn.normalize();
+      }
       out.mask.at(x, y) = 1.0f;
       for (int k = 0; k < 3; ++k) {
         out.image.at(x, y, k) = c[std::min(k, v.image.channels - 1)];
-        out.normals.at(x, y, k) = static_cast<float>(nn(k));
+        if (normals) out.normals.at(x, y, k) = static_cast<float>(nn(k));
       }
     }
   }

@@ -64,10 +64,13 @@ struct MatchResult {
 
 // Throws std::invalid_argument with a one-line reason: sizes differ between image, mask
 // and normals, mask under min_mask_pixels, NaN/Inf pixels, zero or non-unit normals inside
-// the mask (|n| outside [0.9, 1.1]).
-void ValidateViewInput(const ViewInput& v, const std::string& name, int min_mask_pixels);
+// the mask (|n| outside [0.9, 1.1]). With require_normals false an empty normal map is
+// accepted (single-view input: image and mask only).
+void ValidateViewInput(const ViewInput& v, const std::string& name, int min_mask_pixels,
+                       bool require_normals = true);
 
-// Crops and resamples a view (bilinear; normals renormalised; mask thresholded at 0.5).
+// Crops and resamples a view (bilinear; normals renormalised; mask thresholded at 0.5). An
+// empty normal map stays empty.
 ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop);
 
 MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipelineOptions& options);

@@ -1,0 +1,175 @@
+#include "reflpose/nn/sfs_net.h"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "reflpose/nn/sfs_training.h"
+
+namespace reflpose {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A shaded sphere crop: image = a smooth function of the normal, ground-truth normals as
+// the starting normals (nn cannot see the silhouette code of module shape).
+SfsView SphereView(int s, double shift) {
+  SfsView v;
+  v.image = Image(s, s, 3);
+  v.mask = Image(s, s, 1);
+  v.normals = Image(s, s, 3);
+  const double r = 0.42 * s;
+  for (int y = 0; y < s; ++y)
+    for (int x = 0; x < s; ++x) {
+      const double a = (x + 0.5 - 0.5 * s) / r, b = (y + 0.5 - 0.5 * s) / r;
+      if (a * a + b * b > 0.95) continue;
+      const double z = -std::sqrt(1.0 - a * a - b * b);
+      v.mask.at(x, y) = 1.0f;
+      v.normals.at(x, y, 0) = a;
+      v.normals.at(x, y, 1) = b;
+      v.normals.at(x, y, 2) = z;
+      for (int c = 0; c < 3; ++c) v.image.at(x, y, c) = static_cast<float>(0.4 + 0.3 * a * (c + 1) - shift * z);
+    }
+  v.init_normals = v.normals;
+  const int rs = SfsDefaultRmSize();
+  v.rm = Image(rs, rs, 3, 0.5f);
+  return v;
+}
+
+std::string TempPath(const std::string& what) {
+  return (fs::temp_directory_path() / ("reflpose_sfs_test_" + what + "_" + std::to_string(::getpid()))).string();
+}
+
+TEST(SfsNet, OutputShapesUnitNormalsFacingTheCamera) {
+  torch::manual_seed(1);
+  SfsNet net(SfsNetOptions{});
+  net->eval();
+  torch::NoGradGuard ng;
+  const int64_t B = 2, S = 64;
+  torch::Tensor img = torch::rand({B, 3, S, S});
+  torch::Tensor mask = torch::zeros({B, 1, S, S});
+  mask.narrow(2, 8, 40).narrow(3, 10, 40).fill_(1.0);
+  torch::Tensor n0 = torch::zeros({B, 3, S, S});
+  n0.select(1, 2).fill_(-1.0);
+  n0 = n0 * mask;
+  const SfsOutput out = net->forward(img, mask, n0, 2);
+  ASSERT_EQ(out.normals.size(), 2u);
+  ASSERT_EQ(out.log_rms.size(), 2u);
+  EXPECT_EQ(out.normals[1].sizes(), (std::vector<int64_t>{B, 3, S, S}));
+  EXPECT_EQ(out.log_rms[1].sizes(), (std::vector<int64_t>{B, 3, 64, 64}));
+  torch::Tensor len = out.normals[1].norm(2, 1, true);
+  EXPECT_LT(((len - 1.0).abs() * mask).max().item<float>(), 1e-4);
+  EXPECT_EQ((out.normals[1] * (1.0 - mask)).abs().max().item<float>(), 0.0f);
+  EXPECT_LT((out.normals[1].select(1, 2) * mask.select(1, 0)).max().item<float>(), 1e-6);
+  EXPECT_GE(out.log_rms[1].min().item<float>(), 0.0f);
+}
+
+TEST(SfsNet, ScatterPutsTheFrontalNormalAtTheCentre) {
+  torch::Tensor img = torch::zeros({1, 3, 8, 8});
+  img[0][0][2][3] = 2.0;
+  torch::Tensor mask = torch::zeros({1, 1, 8, 8});
+  mask[0][0][2][3] = 1.0;
+  torch::Tensor n = torch::zeros({1, 3, 8, 8});
+  n[0][2][2][3] = -1.0;
+  const torch::Tensor s = ScatterToRm(img, n, mask, 16);
+  EXPECT_EQ(s.sizes(), (std::vector<int64_t>{1, 4, 16, 16}));
+  EXPECT_FLOAT_EQ(s[0][0][8][8].item<float>(), 2.0f);  // (a, b) = (0, 0): texel (8, 8) of 16
+  EXPECT_NEAR(s[0][3][8][8].item<float>(), std::log(2.0), 1e-6);
+  EXPECT_FLOAT_EQ(s.select(1, 3).sum().item<float>(), static_cast<float>(std::log(2.0)));
+}
+
+TEST(SfsNet, SameSeedSameWeights) {
+  torch::manual_seed(7);
+  SfsNet a(SfsNetOptions{});
+  torch::manual_seed(7);
+  SfsNet b(SfsNetOptions{});
+  auto pa = a->parameters(), pb = b->parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i]));
+}
+
+TEST(SfsNet, SaveLoadRoundTripAndBadFiles) {
+  const std::string p = TempPath("model") + ".pt";
+  torch::manual_seed(2);
+  SfsNet net(SfsNetOptions{});
+  SaveSfsNet(net, p);
+  SfsNet back = LoadSfsNet(p);
+  auto pa = net->parameters(), pb = back->parameters();
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i]));
+  EXPECT_THROW(LoadSfsNet(p + ".missing"), std::runtime_error);
+  std::ofstream(p + ".json") << "{\"kind\": \"features\"}";
+  EXPECT_THROW(LoadSfsNet(p), std::runtime_error);
+  std::ofstream(p + ".json") << "{not json";
+  EXPECT_THROW(LoadSfsNet(p), std::runtime_error);
+  fs::remove(p);
+  fs::remove(p + ".json");
+}
+
+TEST(SfsTraining, DeterministicUnderASeedAndResumable) {
+  const std::vector<SfsView> train = {SphereView(32, 0.2), SphereView(32, 0.5)}, val = {SphereView(32, 0.3)};
+  SfsTrainOptions o;
+  o.steps = 2;
+  o.batch = 2;
+  o.threads = 1;
+  o.log_every = 1;
+  o.val_every = 0;
+  o.seed = 4;
+  const std::string m1 = TempPath("det1") + ".pt", m2 = TempPath("det2") + ".pt";
+  auto quiet = [](const std::string&) {};
+  const SfsTrainReport r1 = TrainSfsNet(train, val, o, m1, quiet);
+  const SfsTrainReport r2 = TrainSfsNet(train, val, o, m2, quiet);
+  EXPECT_EQ(r1.steps_done, 2);
+  EXPECT_DOUBLE_EQ(r1.last_loss, r2.last_loss);
+  EXPECT_DOUBLE_EQ(r1.val_error_deg, r2.val_error_deg);
+  // Resume: a checkpoint at step 2, then continue to 3.
+  const std::string ck = TempPath("ck");
+  fs::remove_all(ck);
+  o.checkpoint_dir = ck;
+  TrainSfsNet(train, val, o, m1, quiet);
+  o.steps = 3;
+  const SfsTrainReport r3 = TrainSfsNet(train, val, o, m1, quiet);
+  EXPECT_EQ(r3.steps_done, 3);
+  // The estimator runs on the written model and keeps the input size.
+  auto est = SfsEstimator::Load(m1, 1);
+  const SfsPrediction p = est->Run(train[0], 0);
+  EXPECT_EQ(p.normals.width, 32);
+  EXPECT_EQ(p.rm.width, est->rm_size());
+  EXPECT_EQ(p.iteration_normals.size(), static_cast<size_t>(est->default_iterations()));
+  for (const std::string& f : {m1, m1 + ".json", m2, m2 + ".json"}) fs::remove(f);
+  fs::remove_all(ck);
+}
+
+TEST(SfsTraining, BadInputsThrow) {
+  SfsTrainOptions o;
+  o.steps = 1;
+  auto quiet = [](const std::string&) {};
+  EXPECT_THROW(TrainSfsNet({}, {}, o, TempPath("x"), quiet), std::runtime_error);
+  SfsView odd = SphereView(32, 0.2);
+  odd.rm = Image();  // no ground-truth RM
+  EXPECT_THROW(TrainSfsNet({odd}, {}, o, TempPath("x"), quiet), std::invalid_argument);
+  o.batch = 0;
+  EXPECT_THROW(TrainSfsNet({SphereView(32, 0.2)}, {}, o, TempPath("x"), quiet), std::runtime_error);
+  // Inference: sizes not divisible by 8, mismatched mask.
+  const std::string m = TempPath("bad") + ".pt";
+  torch::manual_seed(3);
+  SfsNet net(SfsNetOptions{});
+  SaveSfsNet(net, m);
+  auto est = SfsEstimator::Load(m, 1);
+  SfsView v = SphereView(30, 0.2);
+  EXPECT_THROW(est->Run(v, 1), std::invalid_argument);
+  v = SphereView(32, 0.2);
+  v.mask = Image(16, 16, 1);
+  EXPECT_THROW(est->Run(v, 1), std::invalid_argument);
+  v = SphereView(32, 0.2);
+  v.mask = Image(32, 32, 1);
+  EXPECT_THROW(est->Run(v, 1), std::invalid_argument);  // empty mask
+  fs::remove(m);
+  fs::remove(m + ".json");
+}
+
+}  // namespace
+}  // namespace reflpose

@@ -1,0 +1,284 @@
+#include "reflpose/nn/sfs_training.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <stdexcept>
+
+#include "reflpose/nn/checkpoint.h"
+#include "reflpose/nn/sfs_net.h"
+#include "reflpose/nn/train_util.h"
+
+namespace reflpose {
+namespace {
+
+namespace F = torch::nn::functional;
+using train_util::Mix;
+
+struct ViewTensors {
+  torch::Tensor log_image, mask, init, gt, log_rm;  // 3/1/3/3 x S x S, 3 x R x R
+};
+
+void CheckSizes(const SfsView& v, bool need_gt, int rm_size) {
+  const int s = v.image.width;
+  if (v.image.empty() || v.image.height != s || s % 8 != 0) {
+    throw std::invalid_argument("single-view input must be square with a side divisible by 8");
+  }
+  auto same = [&](const Image& im, int c) { return im.width == s && im.height == s && im.channels >= c; };
+  if (!same(v.mask, 1) || !same(v.init_normals, 3)) {
+    throw std::invalid_argument("single-view input: image, mask and initial normals must share one size");
+  }
+  if (need_gt && (!same(v.normals, 3) || v.rm.width != rm_size || v.rm.height != rm_size)) {
+    throw std::invalid_argument("single-view training view: missing ground-truth normals or RM (" +
+                                std::to_string(rm_size) + "^2)");
+  }
+}
+
+ViewTensors ToTensors(const SfsView& v, bool need_gt, int rm_size) {
+  CheckSizes(v, need_gt, rm_size);
+  const double scale = SfsRadianceScale(v.image, v.mask);
+  ViewTensors t;
+  t.mask = (ImageToTensor(v.mask, 1) > 0.5).to(torch::kFloat);
+  t.log_image = torch::log1p(ImageToTensor(v.image, 3).clamp_min(0.0) / scale) * t.mask;
+  t.init = ImageToTensor(v.init_normals, 3) * t.mask;
+  if (need_gt) {
+    t.gt = ImageToTensor(v.normals, 3) * t.mask;
+    t.log_rm = torch::log1p(ImageToTensor(v.rm, 3).clamp_min(0.0) / scale) * ReflectionDiskChannels(rm_size)[0][2];
+  }
+  return t;
+}
+
+// Flip augmentation: horizontal flips negate n_x and mirror the RM's columns (a -> -a),
+// vertical flips negate n_y and mirror its rows.
+ViewTensors Flip(const ViewTensors& v, bool h, bool vert) {
+  ViewTensors o = v;
+  auto flip_n = [](torch::Tensor n, int64_t dim, int comp) {
+    n = n.flip({dim});
+    torch::Tensor s = torch::ones({3, 1, 1});
+    s[comp] = -1.0;
+    return n * s;
+  };
+  if (h) {
+    o.log_image = o.log_image.flip({2});
+    o.mask = o.mask.flip({2});
+    o.init = flip_n(o.init, 2, 0);
+    o.gt = flip_n(o.gt, 2, 0);
+    o.log_rm = o.log_rm.flip({2});
+  }
+  if (vert) {
+    o.log_image = o.log_image.flip({1});
+    o.mask = o.mask.flip({1});
+    o.init = flip_n(o.init, 1, 1);
+    o.gt = flip_n(o.gt, 1, 1);
+    o.log_rm = o.log_rm.flip({1});
+  }
+  return o;
+}
+
+struct Batch {
+  torch::Tensor log_image, mask, init, gt, log_rm;
+};
+
+Batch Stack(const std::vector<ViewTensors>& v) {
+  Batch b;
+  std::vector<torch::Tensor> a, m, i, g, r;
+  for (const auto& x : v) {
+    a.push_back(x.log_image);
+    m.push_back(x.mask);
+    i.push_back(x.init);
+    g.push_back(x.gt);
+    r.push_back(x.log_rm);
+  }
+  b.log_image = torch::stack(a);
+  b.mask = torch::stack(m);
+  b.init = torch::stack(i);
+  b.gt = torch::stack(g);
+  b.log_rm = torch::stack(r);
+  return b;
+}
+
+torch::Tensor NormalLoss(const torch::Tensor& n, const torch::Tensor& gt, const torch::Tensor& mask) {
+  torch::Tensor cos = (n * gt).sum(1, true);
+  return ((1.0 - cos) * mask).sum() / mask.sum().clamp_min(1.0);
+}
+
+// Mean angular error [deg] of the last iteration over the views' object pixels.
+double ValidationErrorDeg(SfsNet& net, const std::vector<ViewTensors>& val, int iterations) {
+  if (val.empty()) return -1.0;
+  torch::NoGradGuard ng;
+  net->eval();
+  double sum = 0.0, count = 0.0;
+  for (size_t i = 0; i < val.size(); i += 8) {
+    std::vector<ViewTensors> chunk(val.begin() + i, val.begin() + std::min(val.size(), i + 8));
+    Batch b = Stack(chunk);
+    SfsOutput out = net->forward(b.log_image, b.mask, b.init, iterations);
+    torch::Tensor cos = (out.normals.back() * b.gt).sum(1, true).clamp(-1.0, 1.0);
+    torch::Tensor deg = torch::acos(cos) * (180.0 / M_PI);
+    sum += (deg * b.mask).sum().item<double>();
+    count += b.mask.sum().item<double>();
+  }
+  net->train();
+  return count > 0 ? sum / count : -1.0;
+}
+
+}  // namespace
+
+double SfsRadianceScale(const Image& image, const Image& mask) {
+  std::vector<float> lum;
+  for (int y = 0; y < mask.height; ++y)
+    for (int x = 0; x < mask.width; ++x) {
+      if (!(mask.at(x, y) > 0.5f)) continue;
+      const float r = image.at(x, y, 0), g = image.at(x, y, std::min(1, image.channels - 1)),
+                  b = image.at(x, y, std::min(2, image.channels - 1));
+      lum.push_back(0.2126f * r + 0.7152f * g + 0.0722f * b);
+    }
+  if (lum.empty()) throw std::invalid_argument("empty mask");
+  std::nth_element(lum.begin(), lum.begin() + lum.size() / 2, lum.end());
+  return std::max(1e-6, static_cast<double>(lum[lum.size() / 2]));
+}
+
+int SfsDefaultRmSize() { return SfsNetOptions().rm_size; }
+
+std::string SfsTrainOptions::Check() const {
+  if (steps < 1 || batch < 1) return "steps >= 1 and batch >= 1";
+  if (!(learning_rate > 0) || !(rm_weight >= 0)) return "learning_rate > 0 and rm_weight >= 0";
+  if (!(teacher_rm_prob >= 0 && teacher_rm_prob <= 1)) return "teacher_rm_prob in [0, 1]";
+  if (iterations < 1) return "iterations >= 1";
+  if (threads < 1) return "threads >= 1";
+  if (checkpoint_every < 1 || log_every < 1 || val_every < 0) return "checkpoint_every, log_every >= 1, val_every >= 0";
+  return "";
+}
+
+SfsTrainReport TrainSfsNet(const std::vector<SfsView>& train, const std::vector<SfsView>& val,
+                           const SfsTrainOptions& o, const std::string& out_model,
+                           const std::function<void(const std::string&)>& log) {
+  const std::string bad = o.Check();
+  if (!bad.empty()) throw std::runtime_error("invalid training options: " + bad);
+  if (train.empty()) throw std::runtime_error("no training views");
+  torch::set_num_threads(o.threads);
+  torch::manual_seed(o.seed);
+  SfsNetOptions no;
+  no.iterations = o.iterations;
+  SfsNet net(no);
+  std::vector<ViewTensors> tr, va;
+  for (const auto& v : train) tr.push_back(ToTensors(v, true, no.rm_size));
+  for (const auto& v : val) va.push_back(ToTensors(v, true, no.rm_size));
+
+  torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(o.learning_rate));
+  int step = checkpoint::Resume(o.checkpoint_dir, net, opt, log);
+  auto save_checkpoint = [&]() {
+    checkpoint::Save(o.checkpoint_dir, [&](const std::string& p) { SaveSfsNet(net, p); }, opt, step);
+  };
+  train_util::StopOnSignal stop;
+  SfsTrainReport rep;
+  const auto t0 = std::chrono::steady_clock::now();
+  const int start = step;
+  double window = 0.0, window_n = 0.0, window_rm = 0.0;
+  net->train();
+  while (step < o.steps && !stop.stopped()) {
+    std::mt19937_64 rng(Mix(o.seed, step));
+    torch::manual_seed(Mix(o.seed, step) & 0x7fffffff);
+    std::uniform_int_distribution<size_t> pick(0, tr.size() - 1);
+    std::bernoulli_distribution coin(0.5);
+    std::vector<ViewTensors> items;
+    for (int i = 0; i < o.batch; ++i) {
+      const ViewTensors& v = tr[pick(rng)];
+      const bool h = o.flips && coin(rng), vf = o.flips && coin(rng);
+      items.push_back(Flip(v, h, vf));
+    }
+    Batch b = Stack(items);
+    std::vector<torch::Tensor> teacher;
+    std::bernoulli_distribution teach(o.teacher_rm_prob);
+    for (int k = 0; k < o.iterations; ++k) {
+      torch::Tensor t = torch::zeros({o.batch, 1, 1, 1});
+      for (int i = 0; i < o.batch; ++i) t[i] = teach(rng) ? 1.0 : 0.0;
+      teacher.push_back(t);
+    }
+    SfsOutput out = net->forward(b.log_image, b.mask, b.init, o.iterations, b.log_rm, teacher);
+    torch::Tensor ln = torch::zeros({}), lr = torch::zeros({});
+    for (int k = 0; k < o.iterations; ++k) {
+      ln = ln + NormalLoss(out.normals[k], b.gt, b.mask);
+      lr = lr + (out.log_rms[k] - b.log_rm).abs().mean();
+    }
+    torch::Tensor loss = (ln + o.rm_weight * lr) / static_cast<double>(o.iterations);
+    opt.zero_grad();
+    loss.backward();
+    opt.step();
+    ++step;
+    window += loss.item<double>();
+    window_rm += lr.item<double>() / o.iterations;
+    window_n += 1.0;
+    if (step % o.log_every == 0 || step == o.steps) {
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double rate = (step - start) / std::max(el, 1e-9);
+      char line[256];
+      std::snprintf(line, sizeof line, "step %6d/%d  loss %.4f (rm %.4f)  %.2f steps/s  elapsed %.0f s  ETA %.0f s",
+                    step, o.steps, window / window_n, window_rm / window_n, rate, el,
+                    (o.steps - step) / std::max(rate, 1e-9));
+      log(line);
+      rep.last_loss = window / window_n;
+      window = window_rm = window_n = 0.0;
+    }
+    if (step % o.checkpoint_every == 0) save_checkpoint();
+    if (o.val_every > 0 && step % o.val_every == 0 && !va.empty()) {
+      char line[128];
+      std::snprintf(line, sizeof line, "val step %d: mean normal error %.2f deg", step,
+                    ValidationErrorDeg(net, va, o.iterations));
+      log(line);
+    }
+  }
+  rep.interrupted = stop.stopped();
+  save_checkpoint();
+  rep.steps_done = step;
+  rep.val_error_deg = ValidationErrorDeg(net, va, o.iterations);
+  if (!rep.interrupted) {
+    net->eval();
+    SaveSfsNet(net, out_model);
+  }
+  rep.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
+namespace {
+
+class TorchSfsEstimator : public SfsEstimator {
+ public:
+  TorchSfsEstimator(const std::string& path, int threads) : net_(LoadSfsNet(path)), threads_(threads) {}
+
+  SfsPrediction Run(const SfsView& view, int iterations) override {
+    torch::set_num_threads(threads_);
+    torch::NoGradGuard ng;
+    net_->eval();
+    const int rs = net_->options().rm_size;
+    const ViewTensors t = ToTensors(view, false, rs);
+    const int it = iterations > 0 ? iterations : net_->options().iterations;
+    SfsOutput out = net_->forward(t.log_image.unsqueeze(0), t.mask.unsqueeze(0), t.init.unsqueeze(0), it);
+    SfsPrediction p;
+    for (const auto& n : out.normals) p.iteration_normals.push_back(TensorToImage(n[0]));
+    p.normals = p.iteration_normals.back();
+    const double scale = SfsRadianceScale(view.image, view.mask);
+    // The RM through the final normals (the last iteration's RM saw the previous ones).
+    const torch::Tensor rm = net_->EstimateRm(t.log_image.unsqueeze(0), t.mask.unsqueeze(0), out.normals.back());
+    p.rm = TensorToImage(torch::expm1(rm[0]) * scale);
+    return p;
+  }
+  int rm_size() const override { return net_->options().rm_size; }
+  int default_iterations() const override { return net_->options().iterations; }
+
+ private:
+  SfsNet net_;
+  int threads_;
+};
+
+}  // namespace
+
+std::unique_ptr<SfsEstimator> SfsEstimator::Load(const std::string& path, int threads) {
+  return std::make_unique<TorchSfsEstimator>(path, threads);
+}
+
+}  // namespace reflpose

@@ -1,0 +1,97 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "reflpose/core/gbr.h"
+#include "reflpose/shape/depth_fit.h"
+#include "reflpose/shape/shape_metrics.h"
+#include "reflpose/shape/silhouette.h"
+
+namespace reflpose {
+namespace {
+
+Image DiskMask(int s, double radius) {
+  Image m(s, s, 1);
+  for (int y = 0; y < s; ++y)
+    for (int x = 0; x < s; ++x)
+      if (std::hypot(x + 0.5 - 0.5 * s, y + 0.5 - 0.5 * s) < radius) m.at(x, y) = 1.0f;
+  return m;
+}
+
+TEST(Silhouette, DiskInflatesToASphere) {
+  const int s = 96;
+  const double R = 40.0;
+  const SilhouetteShape sh = InflateSilhouette(DiskMask(s, R));
+  double err = 0.0;
+  int n = 0;
+  for (int y = 0; y < s; ++y)
+    for (int x = 0; x < s; ++x) {
+      const double u = x + 0.5 - 0.5 * s, v = y + 0.5 - 0.5 * s;
+      if (std::hypot(u, v) > 0.8 * R) continue;
+      const Vec3 truth = Vec3(u / R, v / R, -std::sqrt(std::max(0.0, 1.0 - (u * u + v * v) / (R * R))));
+      const Vec3 got(sh.normals.at(x, y, 0), sh.normals.at(x, y, 1), sh.normals.at(x, y, 2));
+      err += std::acos(std::clamp(truth.dot(got), -1.0, 1.0));
+      ++n;
+    }
+  EXPECT_LT(err / n * 180.0 / M_PI, 3.0);
+}
+
+TEST(Silhouette, EmptyMaskThrows) { EXPECT_THROW(InflateSilhouette(Image(16, 16, 1)), std::invalid_argument); }
+
+Image SphereNormals(int s, double R, const Image& mask) {
+  Image n(s, s, 3);
+  for (int y = 0; y < s; ++y)
+    for (int x = 0; x < s; ++x) {
+      if (!(mask.at(x, y) > 0.5f)) continue;
+      const double u = (x + 0.5 - 0.5 * s) / R, v = (y + 0.5 - 0.5 * s) / R;
+      const double z = -std::sqrt(std::max(1e-4, 1.0 - u * u - v * v));
+      const Vec3 nn = Vec3(u, v, z).normalized();
+      for (int c = 0; c < 3; ++c) n.at(x, y, c) = static_cast<float>(nn(c));
+    }
+  return n;
+}
+
+TEST(ShapeMetrics, FitGbrRecoversAppliedDistortion) {
+  const int s = 64;
+  const Image mask = DiskMask(s, 28.0);
+  const Image gt = SphereNormals(s, 28.0, mask);
+  const Gbr applied{0.3, -0.2, 1.4};
+  Image pred = gt;
+  for (int y = 0; y < s; ++y)
+    for (int x = 0; x < s; ++x) {
+      if (!(mask.at(x, y) > 0.5f)) continue;
+      const Vec3 d = GbrDistort(Vec3(gt.at(x, y, 0), gt.at(x, y, 1), gt.at(x, y, 2)), applied);
+      for (int c = 0; c < 3; ++c) pred.at(x, y, c) = static_cast<float>(d(c));
+    }
+  const Gbr g = FitGbr(pred, gt, mask);
+  EXPECT_NEAR(g.mu, applied.mu, 1e-3);
+  EXPECT_NEAR(g.nu, applied.nu, 1e-3);
+  EXPECT_NEAR(g.lambda, applied.lambda, 1e-3);
+  EXPECT_GT(MeanAngularErrorDeg(pred, gt, mask), 5.0);
+  EXPECT_LT(MeanAngularErrorDeg(pred, gt, mask, &g), 0.05);
+}
+
+TEST(DepthFit, IntegratesSphereNormals) {
+  const int s = 64;
+  const Image mask = DiskMask(s, 26.0);
+  const Image gt = SphereNormals(s, 26.0, mask);
+  DepthFitOptions o;
+  o.grid_sizes = {16, 32, 64};
+  o.reg_weight = 0.0;
+  const DepthFitResult r = FitDepthGrid(gt, mask, InflateSilhouette(mask).height, o);
+  EXPECT_LT(MeanAngularErrorDeg(r.normals, gt, mask), 6.0);
+  // Depth increases away from the centre (the centre is closest to the camera).
+  EXPECT_LT(r.depth.at(s / 2, s / 2), r.depth.at(s / 2 + 20, s / 2));
+}
+
+TEST(DepthFit, BadInputsThrow) {
+  const Image mask = DiskMask(32, 12.0);
+  EXPECT_THROW(FitDepthGrid(Image(32, 32, 3), Image(16, 16, 1), Image()), std::invalid_argument);
+  EXPECT_THROW(FitDepthGrid(Image(32, 32, 3), Image(32, 32, 1), Image()), std::invalid_argument);
+  DepthFitOptions o;
+  o.grid_sizes = {};
+  EXPECT_THROW(FitDepthGrid(SphereNormals(32, 12.0, mask), mask, Image(), o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace reflpose
