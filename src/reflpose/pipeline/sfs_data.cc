@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <stdexcept>
+#include <utility>
 
 #include "reflpose/io/image_io.h"
 #include "reflpose/rmap/rm_grid.h"
@@ -11,12 +12,14 @@
 namespace reflpose {
 
 SfsView MakeSfsInput(const Image& image, const Image& mask, int work_size, double margin, Crop* crop,
-                     double init_smoothing) {
+                     double init_smoothing, SilhouetteShape* silhouette) {
   const ViewInput c = CropView(ViewInput{image, mask, Image()}, work_size, margin, crop);
   SfsView v;
   v.image = c.image;
   v.mask = c.mask;
-  v.init_normals = InflateSilhouette(c.mask, init_smoothing).normals;
+  SilhouetteShape sil = InflateSilhouette(c.mask, init_smoothing);
+  v.init_normals = sil.normals;
+  if (silhouette) *silhouette = std::move(sil);
   return v;
 }
 

@@ -22,9 +22,10 @@ struct SfsDataView {
 };
 
 // Builds the crop-frame single-view input (crop, silhouette normals with the given
-// smoothing, shape/silhouette.h) of an image and mask.
+// smoothing, shape/silhouette.h) of an image and mask; `silhouette` (optional) gets the whole
+// silhouette shape (its height starts the depth fit).
 SfsView MakeSfsInput(const Image& image, const Image& mask, int work_size, double margin, Crop* crop,
-                     double init_smoothing = kSilhouetteSmoothing);
+                     double init_smoothing = kSilhouetteSmoothing, SilhouetteShape* silhouette = nullptr);
 
 // Loads up to max_pairs pairs (sorted by name; 0 = all) of dir. require_gt: every view
 // needs normal{k}.exr and rm{k}_reflection.exr (training). Throws std::runtime_error with a

@@ -82,7 +82,8 @@ SingleViewResult EstimateSingleView(const Image& image, const Image& mask, const
   const auto t_all = std::chrono::steady_clock::now();
   ValidateViewInput(ViewInput{image, mask, Image()}, "input", o.min_mask_pixels, /*require_normals=*/false);
   SingleViewResult r;
-  r.input = MakeSfsInput(image, mask, o.work_size, o.margin, &r.crop);
+  SilhouetteShape silhouette;
+  r.input = MakeSfsInput(image, mask, o.work_size, o.margin, &r.crop, kSilhouetteSmoothing, &silhouette);
 
   auto t = std::chrono::steady_clock::now();
   RmEstimateOptions ro;
@@ -102,7 +103,7 @@ SingleViewResult EstimateSingleView(const Image& image, const Image& mask, const
   r.normals = r.net_normals;
   if (o.integrate) {
     const DepthFitResult d =
-        FitDepthGrid(r.net_normals, r.input.mask, InflateSilhouette(r.input.mask).height, o.depth);
+        FitDepthGrid(r.net_normals, r.input.mask, silhouette.height, o.depth);
     if (o.integrated_normals) r.normals = d.normals;
     r.depth = d.depth;
     const double px = r.crop.side / r.crop.size;  // input pixels per crop pixel
