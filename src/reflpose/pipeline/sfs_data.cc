@@ -1,5 +1,7 @@
 #include "reflpose/pipeline/sfs_data.h"
 
+#include "reflpose/pipeline/training_data.h"
+
 #include <algorithm>
 #include <filesystem>
 #include <stdexcept>
@@ -27,20 +29,11 @@ std::vector<SfsDataView> LoadSfsViews(const std::string& dir, int max_pairs, int
                                       bool require_gt, const std::function<void(int, int)>& progress,
                                       double init_smoothing) {
   namespace fs = std::filesystem;
-  if (!fs::is_directory(dir)) throw std::runtime_error(dir + ": not a directory");
-  std::vector<fs::path> dirs;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    if (e.is_directory() && fs::exists(e.path() / "view1.exr") && fs::exists(e.path() / "mask1.png")) {
-      dirs.push_back(e.path());
-    }
-  }
-  std::sort(dirs.begin(), dirs.end());
-  if (max_pairs > 0 && static_cast<int>(dirs.size()) > max_pairs) dirs.resize(max_pairs);
-  if (dirs.empty()) throw std::runtime_error(dir + ": no pair directory (with view1.exr and mask1.png)");
+  const std::vector<std::string> dirs = ListPairDirectories(dir, "view1.exr", "mask1.png", max_pairs);
   std::vector<SfsDataView> out;
   for (size_t i = 0; i < dirs.size(); ++i) {
     for (int k = 1; k <= 2; ++k) {
-      const fs::path d = dirs[i];
+      const fs::path d(dirs[i]);
       const std::string s = std::to_string(k);
       SfsDataView dv;
       dv.pair_dir = d.string();

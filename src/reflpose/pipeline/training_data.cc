@@ -12,23 +12,30 @@
 
 namespace reflpose {
 
-std::vector<FeatureTrainingPair> LoadFeatureTrainingPairs(const std::string& dir, int max_pairs,
-                                                          const std::function<void(int, int)>& progress,
-                                                          int crop_size, bool load_images) {
+std::vector<std::string> ListPairDirectories(const std::string& dir, const std::string& required1,
+                                             const std::string& required2, int max_pairs) {
   namespace fs = std::filesystem;
   if (!fs::is_directory(dir)) throw std::runtime_error(dir + ": not a directory");
   std::vector<fs::path> dirs;
   for (const auto& e : fs::directory_iterator(dir)) {
-    if (e.is_directory() && fs::exists(e.path() / "gt.json") && fs::exists(e.path() / "pair.corrs.json")) {
+    if (e.is_directory() && fs::exists(e.path() / required1) && fs::exists(e.path() / required2)) {
       dirs.push_back(e.path());
     }
   }
   std::sort(dirs.begin(), dirs.end());
   if (max_pairs > 0 && static_cast<int>(dirs.size()) > max_pairs) dirs.resize(max_pairs);
-  if (dirs.empty()) throw std::runtime_error(dir + ": no pair directory (with gt.json and pair.corrs.json)");
+  if (dirs.empty()) throw std::runtime_error(dir + ": no pair directory (with " + required1 + " and " + required2 + ")");
+  return std::vector<std::string>(dirs.begin(), dirs.end());
+}
+
+std::vector<FeatureTrainingPair> LoadFeatureTrainingPairs(const std::string& dir, int max_pairs,
+                                                          const std::function<void(int, int)>& progress,
+                                                          int crop_size, bool load_images) {
+  namespace fs = std::filesystem;
+  const std::vector<std::string> dirs = ListPairDirectories(dir, "gt.json", "pair.corrs.json", max_pairs);
   std::vector<FeatureTrainingPair> out;
   for (size_t i = 0; i < dirs.size(); ++i) {
-    const fs::path& d = dirs[i];
+    const fs::path d(dirs[i]);
     FeatureTrainingPair p;
     p.normal1 = ReadExr((d / "normal1.exr").string());
     p.normal2 = ReadExr((d / "normal2.exr").string());

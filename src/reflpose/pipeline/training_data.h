@@ -9,6 +9,11 @@
 
 namespace reflpose {
 
+// The sub-directories of `dir` that hold both required files, sorted by name, at most
+// max_pairs (0 = all). Throws std::runtime_error when dir is not a directory or holds none.
+std::vector<std::string> ListPairDirectories(const std::string& dir, const std::string& required1,
+                                             const std::string& required2, int max_pairs);
+
 // Every pair directory under `dir` (sorted; those with a gt.json), at most max_pairs
 // (0 = all): ground-truth normals, masks and pixel correspondences (pair.corrs.json).
 // Throws std::runtime_error naming the file on unreadable or inconsistent data, and if
