@@ -6,8 +6,10 @@
 #include <memory>
 
 #include <chrono>
+#include <fstream>
 
 #include "commands.h"
+#include "reflpose/pipeline/pairs_bench.h"
 #include "reflpose/pipeline/shape_bench.h"
 #include "reflpose/io/json_util.h"
 #include "reflpose/io/plot.h"
@@ -307,6 +309,76 @@ void RunBenchShape(const BenchShapeArgs& a) {
   if (!a.viz.empty()) std::printf("wrote %s\n", a.viz.c_str());
 }
 
+struct BenchPairsArgs {
+  std::string pairs, out, outputs_dir;
+  std::vector<std::string> methods = {"full"};
+  std::string model_sfs = std::string(REFLPOSE_SOURCE_DIR) + "/models/sfs/model.pt";
+  std::string model_normal = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
+  std::string model_normal_noaug = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_nogbr/model.pt";
+  int max_pairs = 0, rounds = 3, threads = 2;
+  double normal_threshold = 20.0, reflection_threshold = 10.0;
+  uint64_t seed = 1;
+  bool force = false;
+};
+
+void RunBenchPairs(const BenchPairsArgs& a) {
+  std::vector<std::string> methods = a.methods;
+  if (methods.size() == 1 && methods[0] == "all") methods = PairsBenchMethods();
+  if (!a.out.empty()) PrepareOutputDir(a.out, a.force);
+  PairsBenchOptions o;
+  o.methods = methods;
+  o.estimate.single_view.model = a.model_sfs;
+  o.estimate.matcher.normal_model = a.model_normal;
+  o.estimate.rounds = a.rounds;
+  o.estimate.threads = a.threads;
+  o.estimate.solver.step1.ransac.seed = a.seed;
+  o.estimate.solver.step1.normal_threshold_deg = a.normal_threshold;
+  o.estimate.solver.step2.reflection_threshold_deg = a.reflection_threshold;
+  o.no_aug_normal_model = a.model_normal_noaug;
+  o.baseline.seed = a.seed;
+  o.max_pairs = a.max_pairs;
+  o.outputs_dir = a.outputs_dir;
+  const std::string bad = o.Check();
+  if (!bad.empty()) throw CommandError("invalid option: " + bad);
+  for (const std::string& m : {a.model_sfs, a.model_normal}) {
+    if (!std::filesystem::exists(m)) throw CommandError(m + ": model file not found");
+  }
+  if (!a.outputs_dir.empty()) PrepareOutputDir(a.outputs_dir, a.force);
+  std::vector<PairsBenchRow> rows;
+  try {
+    rows = RunPairsBench(a.pairs, o, [](const PairsBenchRow& r, int i, int n) {
+      if (r.ok) {
+        std::fprintf(stderr, "[%d/%d] %s %-9s error %6.2f deg  %5.1f s\n", i, n, r.pair.c_str(), r.method.c_str(), r.error_deg, r.time_s);
+      } else {
+        std::fprintf(stderr, "[%d/%d] %s %-9s FAILED (%s)  %5.1f s\n", i, n, r.pair.c_str(), r.method.c_str(), r.message.c_str(), r.time_s);
+      }
+    });
+  } catch (const std::runtime_error& e) {
+    throw CommandError(e.what());
+  }
+  const std::vector<PairsBenchSummary> sum = SummarisePairsBench(rows, methods);
+  const std::string table = FormatPairsBenchTable(sum);
+  std::printf("%s: rotation error of R21 against gt.json (mean / median over solved pairs; shares over all pairs)\n%s",
+              a.pairs.c_str(), table.c_str());
+  if (a.out.empty()) return;
+  nlohmann::json j;
+  j["pairs_dir"] = a.pairs;
+  j["methods"] = methods;
+  for (const PairsBenchRow& r : rows) {
+    j["rows"].push_back({{"pair", r.pair}, {"method", r.method}, {"ok", r.ok}, {"error_deg", r.ok ? nlohmann::json(r.error_deg) : nlohmann::json()},
+                         {"message", r.message}, {"time_s", r.time_s}, {"matches", r.matches}, {"inliers", r.inliers},
+                         {"reflection_matches", r.reflection_matches}, {"reflection_inliers", r.reflection_inliers},
+                         {"round_errors_deg", r.round_errors_deg}});
+  }
+  for (const PairsBenchSummary& s : sum) {
+    j["summary"].push_back({{"method", s.method}, {"pairs", s.pairs}, {"failures", s.failures}, {"mean_deg", s.mean_deg},
+                            {"median_deg", s.median_deg}, {"under_5", s.under5}, {"under_10", s.under10}, {"mean_time_s", s.mean_time_s}});
+  }
+  WriteJsonFile(j, a.out + "/pairs.json");
+  std::ofstream(a.out + "/table.txt") << a.pairs << "\n" << table;
+  std::printf("wrote %s/pairs.json and %s/table.txt\n", a.out.c_str(), a.out.c_str());
+}
+
 }  // namespace
 
 void RegisterBenchCommand(CLI::App& app) {
@@ -361,6 +433,24 @@ void RegisterBenchCommand(CLI::App& app) {
   ss->add_option("--out", sh->out, "per-view JSON");
   ss->add_flag("--force", sh->force, "overwrite --out / --viz");
   ss->callback([sh]() { RunBenchShape(*sh); });
+  auto bp = std::make_shared<BenchPairsArgs>();
+  CLI::App* ps = bench->add_subcommand("pairs", "Relative-pose error of the full method, its ablations and the baselines on pair directories");
+  ps->add_option("--pairs", bp->pairs, "directory of pair directories (view*.exr, mask*.png, gt.json)")->required();
+  ps->add_option("--method", bp->methods, "full, no-rm, no-joint, no-aug, colmap, sift, ortho-sfm, identity (reference: R21 = I) (repeat or comma-separate), or all")
+      ->delimiter(',')->capture_default_str();
+  ps->add_option("--max-pairs", bp->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
+  ps->add_option("--rounds", bp->rounds, "joint refinement rounds of full / no-rm / no-aug")->capture_default_str();
+  ps->add_option("--model-sfs", bp->model_sfs, "single-view model")->capture_default_str();
+  ps->add_option("--model-normal", bp->model_normal, "normal-map feature extractor")->capture_default_str();
+  ps->add_option("--model-normal-noaug", bp->model_normal_noaug, "extractor trained without GBR augmentation (no-aug)")->capture_default_str();
+  ps->add_option("--threads", bp->threads, "torch threads")->capture_default_str();
+  ps->add_option("--seed", bp->seed, "RANSAC seed")->capture_default_str();
+  ps->add_option("--normal-threshold", bp->normal_threshold, "solver T_N [deg]")->check(CLI::PositiveNumber)->capture_default_str();
+  ps->add_option("--reflection-threshold", bp->reflection_threshold, "solver T_R [deg]")->check(CLI::PositiveNumber)->capture_default_str();
+  ps->add_option("--out", bp->out, "output directory: pairs.json (per-pair rows, summary) and table.txt");
+  ps->add_option("--outputs-dir", bp->outputs_dir, "write every estimate's outputs (pose.json, matches.png, cameras.png, ...) here");
+  ps->add_flag("--force", bp->force, "write into non-empty output directories");
+  ps->callback([bp]() { RunBenchPairs(*bp); });
 }
 
 }  // namespace reflpose::cli

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
@@ -61,7 +62,7 @@ std::string Rows(int n) {
 TEST_F(Cli, HelpAndVersion) {
   EXPECT_EQ(Exec("--version").code, 0);
   EXPECT_NE(Exec("--version").out.find("reflpose"), std::string::npos);
-  for (const char* sub : {"solve", "synth", "bench", "bench solver", "demo"}) {
+  for (const char* sub : {"solve", "synth", "bench", "bench solver", "bench pairs", "demo", "estimate"}) {
     const ExecResult r = Exec(std::string(sub) + " --help");
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << sub;
@@ -147,6 +148,94 @@ TEST_F(Cli, ShapeSilhouetteBaselineWritesOutputs) {
   for (const char* f : {"normal.exr", "normal.png", "rm_reflection.exr", "rm_normal.exr", "depth.exr", "shape.ply", "shape.json"}) {
     EXPECT_TRUE(fs::exists(P(std::string("o/") + f))) << f;
   }
+}
+
+TEST_F(Cli, EstimateBadInputs) {
+  Image img(64, 48, 3, 0.5f), mask(64, 48, 1), small(32, 32, 1, 1.0f), tiny(64, 48, 1);
+  for (int y = 4; y < 44; ++y)
+    for (int x = 10; x < 54; ++x) mask.at(x, y) = 1.0f;
+  for (int y = 0; y < 10; ++y)
+    for (int x = 0; x < 10; ++x) tiny.at(x, y) = 1.0f;  // 100 object pixels
+  WritePng(P("img.png"), img);
+  WriteMask(P("mask.png"), mask);
+  WriteMask(P("small.png"), small);
+  WriteMask(P("tiny.png"), tiny);
+  WriteMask(P("empty.png"), Image(64, 48, 1));
+  Image nan = img, inf = img;
+  nan.at(20, 20, 0) = std::nanf("");
+  inf.at(30, 20, 1) = std::numeric_limits<float>::infinity();
+  WriteExr(P("nan.exr"), nan);
+  WriteExr(P("inf.exr"), inf);
+  Write("broken.png", "not a png");
+  const std::string v2 = " --image2 " + P("img.png") + " --mask2 " + P("mask.png");
+  const std::string out = " --out " + P("out");
+  auto est = [&](const std::string& i1, const std::string& m1) {
+    return "estimate --image1 " + P(i1) + " --mask1 " + P(m1) + v2 + out;
+  };
+  ExpectOneLineError(est("none.png", "mask.png"), "none.png");
+  ExpectOneLineError(est("broken.png", "mask.png"), "broken.png");
+  ExpectOneLineError(est("img.png", "small.png"), "mask is 32x32 but the image is 64x48");
+  ExpectOneLineError(est("img.png", "empty.png"), "object pixels");
+  ExpectOneLineError(est("img.png", "tiny.png"), "has 100 object pixels (need at least 500)");
+  ExpectOneLineError(est("nan.exr", "mask.png"), "NaN or Inf");
+  ExpectOneLineError(est("inf.exr", "mask.png"), "NaN or Inf");
+  ExpectOneLineError(est("img.png", "mask.png") + " --model-sfs " + P("none.pt"), "model file not found");
+  fs::create_directories(P("out"));
+  Write("out/keep.txt", "user file");
+  ExpectOneLineError(est("img.png", "mask.png"), "not empty");
+  EXPECT_TRUE(fs::exists(P("out/keep.txt")));
+  EXPECT_FALSE(fs::exists(P("out/pose.json")));
+}
+
+// A rendered pair (procedural environment, primitive shape: no ../shared needed) through
+// `reflpose estimate`: every output is written, pose.json is well formed, the exit code
+// says whether a pose was estimated.
+TEST_F(Cli, EstimateWritesEveryOutput) {
+  Write("scene.json", R"({"resolution": 128, "R1": [[1,0,0],[0,1,0],[0,0,1]], "euler_zxz_deg": [20, 30, -10],
+    "shape": {"primitive": "ellipsoid", "size": [1, 0.8, 0.7], "resolution": 64, "seed": 3,
+              "bumps": {"count": 6, "amplitude": 0.06, "width": 0.3}},
+    "environment": {"procedural": "mixed", "seed": 7, "width": 128},
+    "material": {"type": "conductor", "color": [0.95, 0.64, 0.54], "roughness": 0.15},
+    "options": {"rm_resolution": 64, "rm_brdf_samples": 8, "rm_env_samples": 8}})");
+  ASSERT_EQ(Exec("render --quiet --spec " + P("scene.json") + " --out " + P("pair")).code, 0);
+  const ExecResult r = Exec("estimate --image1 " + P("pair/view1.exr") + " --mask1 " + P("pair/mask1.png") + " --image2 " +
+                            P("pair/view2.exr") + " --mask2 " + P("pair/mask2.png") + " --out " + P("est"));
+  ASSERT_TRUE(fs::exists(P("est/pose.json"))) << r.out;
+  for (const char* f : {"pose.json", "matches.png", "cameras.png", "shape.ply", "view1_normal.exr", "view1_normal.png",
+                        "view2_normal.exr", "view1_rm_reflection.exr", "view1_rm_normal.png", "view2_rm_reflection.png",
+                        "view1_depth.exr", "view2_depth.png"}) {
+    EXPECT_TRUE(fs::exists(P(std::string("est/") + f))) << f;
+  }
+  nlohmann::json j;
+  std::ifstream(P("est/pose.json")) >> j;
+  ASSERT_TRUE(j.contains("ok") && j.contains("rounds") && j.contains("timing_s"));
+  EXPECT_EQ(r.code == 0, j["ok"].get<bool>()) << r.out;
+  EXPECT_GT(j["rounds"][0]["matches"]["pixel_normal"].get<int>(), 0);
+  for (const char* k : {"single_view", "match", "solve", "joint_refinement", "total"}) EXPECT_TRUE(j["timing_s"].contains(k)) << k;
+  if (j["ok"].get<bool>()) {
+    Mat3 R;
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 3; ++k) R(i, k) = j["R21"][i][k].get<double>();
+    EXPECT_LT((R * R.transpose() - Mat3::Identity()).norm(), 1e-6);
+    EXPECT_NEAR(R.determinant(), 1.0, 1e-6);
+  }
+  // Normal maps come back in the input frame and size.
+  const Image n1 = ReadExr(P("est/view1_normal.exr"));
+  EXPECT_EQ(n1.width, 128);
+  EXPECT_EQ(n1.height, 128);
+
+  // `shape --split`: a copy of the split with the networks' normals, other files linked.
+  fs::create_directories(P("split"));
+  fs::rename(P("pair"), P("split/000000"));
+  const ExecResult sp = Exec("shape --split " + P("split") + " --out " + P("pred"));
+  ASSERT_EQ(sp.code, 0) << sp.out;
+  EXPECT_TRUE(fs::is_symlink(P("pred/000000/gt.json")));
+  EXPECT_TRUE(fs::is_symlink(P("pred/000000/view1.exr")));
+  EXPECT_FALSE(fs::is_symlink(P("pred/000000/normal1.exr")));
+  const Image pn = ReadExr(P("pred/000000/normal2.exr"));
+  EXPECT_EQ(pn.width, 128);
+  EXPECT_EQ(Exec("shape --split " + P("split") + " --out " + P("pred")).code, 0);  // resumes: nothing to do
+  ExpectOneLineError("shape --split " + P("split") + " --out " + P("est"), "not a predicted-normals split");
 }
 
 TEST_F(Cli, NoReflectionRowsWritesStepOneAndExitsZero) {

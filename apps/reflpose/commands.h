@@ -25,6 +25,7 @@ void RegisterMatchCommand(CLI::App& app);
 void RegisterRenderCommand(CLI::App& app);   // render_command.cc (render module)
 void RegisterDatasetCommand(CLI::App& app);  // dataset_command.cc (render module)
 void RegisterShapeCommand(CLI::App& app);
+void RegisterEstimateCommand(CLI::App& app);
 
 // Refuses to overwrite an existing file unless force is set.
 void CheckOutputFile(const std::string& path, bool force);

@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
   reflpose::cli::RegisterRenderCommand(app);
   reflpose::cli::RegisterDatasetCommand(app);
   reflpose::cli::RegisterShapeCommand(app);
+  reflpose::cli::RegisterEstimateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -28,9 +28,10 @@ void WriteMatchesPng(const std::vector<MatchPanel>& panels, const std::string& p
   std::vector<cv::Mat> rows;
   for (const MatchPanel& p : panels) {
     const cv::Mat l = ToBgr(p.left, p.normal_map, height), r = ToBgr(p.right, p.normal_map, height);
-    cv::Mat row(height + 24, l.cols + r.cols + 8, CV_8UC3, cv::Scalar(255, 255, 255));
-    l.copyTo(row(cv::Rect(0, 24, l.cols, height)));
-    r.copyTo(row(cv::Rect(l.cols + 8, 24, r.cols, height)));
+    constexpr int kHead = 40;  // two text lines: the title, then the counts
+    cv::Mat row(height + kHead, l.cols + r.cols + 8, CV_8UC3, cv::Scalar(255, 255, 255));
+    l.copyTo(row(cv::Rect(0, kHead, l.cols, height)));
+    r.copyTo(row(cv::Rect(l.cols + 8, kHead, r.cols, height)));
     const double sl = static_cast<double>(height) / p.left.height, sr = static_cast<double>(height) / p.right.height;
     const size_t n = p.pl.size();
     const size_t step = std::max<size_t>(1, n / std::max(1, max_lines));
@@ -39,16 +40,18 @@ void WriteMatchesPng(const std::vector<MatchPanel>& panels, const std::string& p
     for (size_t i = 0; i < n; i += step) {
       const bool known = !p.inlier.empty();
       const cv::Scalar col = !known ? cv::Scalar(255, 200, 0) : (p.inlier[i] ? cv::Scalar(60, 200, 60) : cv::Scalar(40, 40, 230));
-      const cv::Point a(static_cast<int>(p.pl[i].x() * sl), static_cast<int>(p.pl[i].y() * sl) + 24);
-      const cv::Point b(static_cast<int>(p.pr[i].x() * sr) + l.cols + 8, static_cast<int>(p.pr[i].y() * sr) + 24);
+      const cv::Point a(static_cast<int>(p.pl[i].x() * sl), static_cast<int>(p.pl[i].y() * sl) + kHead);
+      const cv::Point b(static_cast<int>(p.pr[i].x() * sr) + l.cols + 8, static_cast<int>(p.pr[i].y() * sr) + kHead);
       cv::line(row, a, b, col, 1, cv::LINE_AA);
       cv::circle(row, a, 2, col, -1);
       cv::circle(row, b, 2, col, -1);
     }
-    std::string t = p.title + "  (" + std::to_string(n) + " matches";
-    if (!p.inlier.empty()) t += ", " + std::to_string(nin) + " inliers: green, outliers: red";
-    t += ")";
-    cv::putText(row, t, {4, 17}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {0, 0, 0}, 1, cv::LINE_AA);
+    std::string t = std::to_string(n) + " matches";
+    if (!p.inlier.empty()) t += ", " + std::to_string(nin) + " inliers (green; outliers red)";
+    else t += " (no solver consensus: all drawn blue)";
+    if (n > 0 && step > 1) t += ", every " + std::to_string(step) + "th drawn";
+    cv::putText(row, p.title, {4, 15}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+    cv::putText(row, t, {4, 33}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {60, 60, 60}, 1, cv::LINE_AA);
     rows.push_back(row);
   }
   int w = 0, h = 0;

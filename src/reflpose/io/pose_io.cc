@@ -45,6 +45,14 @@ void WriteJsonFile(const json& j, const std::string& path) {
   if (!out) throw std::runtime_error(path + ": write failed");
 }
 
+void SetNullPose(json* j) {
+  (*j)["R21"] = nullptr;
+  (*j)["euler_zxz_deg"] = nullptr;
+  (*j)["gbr1"] = nullptr;
+  (*j)["gbr2"] = nullptr;
+  (*j)["t21"] = {nullptr, nullptr, nullptr};
+}
+
 json PoseReportToJson(const SolverReport& r, const SolverOptions& opt) {
   json j;
   j["eta_resolved"] = r.eta_resolved;
@@ -66,11 +74,7 @@ json PoseReportToJson(const SolverReport& r, const SolverOptions& opt) {
                  "minimum-norm representative with tz = 0"},
         {"rms_spread_px", r.translation.rms_residual_px}};
   } else {
-    j["R21"] = nullptr;
-    j["euler_zxz_deg"] = nullptr;
-    j["gbr1"] = nullptr;
-    j["gbr2"] = nullptr;
-    j["t21"] = {nullptr, nullptr, nullptr};
+    SetNullPose(&j);
   }
   j["joint_refined"] = r.joint_refined;
   j["step1"] = {{"ok", r.step1.ok},

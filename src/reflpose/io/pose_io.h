@@ -14,4 +14,8 @@ namespace reflpose {
 // result (G21, phi, theta) is still given.
 nlohmann::json PoseReportToJson(const SolverReport& r, const SolverOptions& opt);
 
+// The pose fields of a pose.json without a pose: R21, euler_zxz_deg, gbr1, gbr2 null and
+// t21 = [null, null, null].
+void SetNullPose(nlohmann::json* j);
+
 }  // namespace reflpose

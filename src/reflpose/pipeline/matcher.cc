@@ -132,22 +132,36 @@ MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipe
   if (o.work_size % 8 != 0 || o.work_size < 32) throw std::invalid_argument("work_size must be >= 32 and divisible by 8");
   ValidateViewInput(v1, "view 1", o.min_mask_pixels);
   ValidateViewInput(v2, "view 2", o.min_mask_pixels);
-  MatchResult r;
+  Crop crop1, crop2;
   auto t = std::chrono::steady_clock::now();
-  const ViewInput c1 = CropView(v1, o.work_size, o.margin, &r.crop1);
-  const ViewInput c2 = CropView(v2, o.work_size, o.margin, &r.crop2);
+  const ViewInput c1 = CropView(v1, o.work_size, o.margin, &crop1);
+  const ViewInput c2 = CropView(v2, o.work_size, o.margin, &crop2);
+  const double time_crop = Since(t);
+
+  t = std::chrono::steady_clock::now();
+  RmGrid rm1 = EstimateRm(c1.normals, c1.image, c1.mask, o.rm);
+  RmGrid rm2 = EstimateRm(c2.normals, c2.image, c2.mask, o.rm);
+  const double time_rm = Since(t);
+  MatchResult r = MatchCropped(c1, crop1, std::move(rm1), c2, crop2, std::move(rm2), o);
+  r.time_crop_s = time_crop;
+  r.time_rm_s = time_rm;
+  return r;
+}
+
+MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, const ViewInput& c2,
+                         const Crop& crop2, RmGrid rm2_in, const MatchPipelineOptions& o) {
+  if (c1.normals.empty() || c2.normals.empty()) throw std::invalid_argument("MatchCropped needs both views' normal maps");
+  MatchResult r;
+  r.crop1 = crop1;
+  r.crop2 = crop2;
   r.crop_normals1 = c1.normals;
   r.crop_normals2 = c2.normals;
   r.crop_mask1 = c1.mask;
   r.crop_mask2 = c2.mask;
-  r.time_crop_s = Since(t);
+  r.rm1 = std::move(rm1_in);
+  r.rm2 = std::move(rm2_in);
 
-  t = std::chrono::steady_clock::now();
-  r.rm1 = EstimateRm(c1.normals, c1.image, c1.mask, o.rm);
-  r.rm2 = EstimateRm(c2.normals, c2.image, c2.mask, o.rm);
-  r.time_rm_s = Since(t);
-
-  t = std::chrono::steady_clock::now();
+  auto t = std::chrono::steady_clock::now();
   auto extractor = FeatureExtractor::Load(o.normal_model, o.threads);
   extractor->SetScales(o.normal_scales);
   FeatureMatrix P1, P2;
@@ -184,7 +198,7 @@ MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipe
   };
   if (o.rm_matcher == "align") {
     // Step 1 of the solver on the pixel rows, then the eta sweep of the RMs' agreement.
-    const SolverReport s1 = SolveRelativePose(r.corrs, SolverOptions{});
+    const SolverReport s1 = SolveRelativePose(r.corrs, o.align_solver);
     if (!s1.step1_ok) {
       r.note = "RM alignment needs step 1 of the solver, which failed: " + s1.message;
       r.time_match_s += Since(t);
@@ -192,7 +206,11 @@ MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipe
     }
     const RmAlignResult a = AlignRmsOverEta(s1.step1.model, rm1, rm2, o.rm_align);
     if (!a.ok) {
-      r.note = "RM alignment: the RMs share too few observed texels at every eta";
+      r.note = a.plausible_etas == 0
+                   ? "RM alignment: no eta decomposes step 1's G21 into plausible GBRs (|mu|, |nu| <= " +
+                         std::to_string(o.rm_align.gbr_bounds.max_abs_mu_nu).substr(0, 4) + ", |log lambda| <= " +
+                         std::to_string(o.rm_align.gbr_bounds.max_abs_log_lambda).substr(0, 4) + ")"
+                   : "RM alignment: the RMs share too few observed texels at every plausible eta";
     } else {
       r.corrs.reflection = a.corrs;
       r.rm_px1 = a.px1;

@@ -12,6 +12,7 @@
 #include "reflpose/match/rm_sift.h"
 #include "reflpose/pipeline/rm_align.h"
 #include "reflpose/rmap/estimate.h"
+#include "reflpose/solver/options.h"
 
 namespace reflpose {
 
@@ -40,6 +41,7 @@ struct MatchPipelineOptions {
   std::string rm_matcher = "align";
   RmSiftOptions rm_sift;         // rm_matcher == "sift"
   RmAlignOptions rm_align;       // rm_matcher == "align"
+  SolverOptions align_solver;    // rm_matcher == "align": the solver whose step 1 the alignment starts from
   DenseMatchOptions normal_match;  // candidate spread 0.95 within 5 px, mutual 5 px (at 128)
   DenseMatchOptions rm_match;      // ratio 0.9 beyond chord 0.2, mutual within chord 0.447 (cos 0.9)
   std::vector<double> normal_scales = {1.0};  // test-time scale averaging of normal features
@@ -74,5 +76,11 @@ void ValidateViewInput(const ViewInput& v, const std::string& name, int min_mask
 ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop);
 
 MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipelineOptions& options);
+
+// The matching half of MatchViews on views already cropped to the working size (normals
+// set), with their crops and RMs given (e.g. the joint refinement's two-view RMs). The
+// result's time_crop_s and time_rm_s are 0.
+MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1, const ViewInput& c2,
+                         const Crop& crop2, RmGrid rm2, const MatchPipelineOptions& options);
 
 }  // namespace reflpose

@@ -29,13 +29,15 @@ struct Texel {
 struct EtaScore {
   double corr = -1.0;
   int overlap = 0;
+  bool plausible = false;  // the decomposition exists and lies within the GBR bounds
 };
 
 EtaScore Score(const Step1Model& m, double eta, const std::vector<Texel>& t1, const RmGrid& rm2, double c2,
                const RmAlignOptions& o, std::vector<std::pair<int, Vec3>>* pairs) {
   EtaScore sc;
   const auto d = DecomposeG21(m.G21, m.angles.phi, eta, m.angles.theta);
-  if (!d) return sc;
+  if (!d || !o.gbr_bounds.Contains(d->g1) || !o.gbr_bounds.Contains(d->g2)) return sc;
+  sc.plausible = true;
   double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
   int n = 0;
   for (size_t k = 0; k < t1.size(); ++k) {
@@ -54,14 +56,18 @@ EtaScore Score(const Step1Model& m, double eta, const std::vector<Texel>& t1, co
   sc.overlap = n;
   if (n < std::max(30.0, o.min_overlap * t1.size())) return sc;
   const double N = 3.0 * n;
+  // The solver's mild prior toward undistorted shapes (s_reg^e, as in its g2): near eta = 0
+  // strongly flattening GBRs make any two RMs agree on a small patch.
+  const double prior = std::pow(GbrRegularizer(d->g1, d->g2), o.sreg_exponent);
   if (o.score == RmAlignScore::kAbsDifference) {
     // Both views see one environment through one camera: no gain or offset between them.
-    sc.corr = 1.0 - std::sqrt(std::max(sxx - 2 * sxy + syy, 0.0) / N);
+    sc.corr = prior * (1.0 - std::sqrt(std::max(sxx - 2 * sxy + syy, 0.0) / N));
     return sc;
   }
   const double vx = sxx - sx * sx / N, vy = syy - sy * sy / N;
   if (vx <= 1e-12 || vy <= 1e-12) return sc;
-  sc.corr = (sxy - sx * sy / N) / std::sqrt(vx * vy);
+  const double c = (sxy - sx * sy / N) / std::sqrt(vx * vy);
+  sc.corr = c > 0.0 ? prior * c : c;
   return sc;
 }
 
@@ -106,7 +112,9 @@ RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1, const RmGr
   r.sweep.assign(nc, -1.0);
   int best = -1;
   for (int k = 0; k < nc; ++k) {
-    r.sweep[k] = Score(m, DegToRad(k * o.coarse_step_deg), t1, rm2, c2, o, nullptr).corr;
+    const EtaScore sc = Score(m, DegToRad(k * o.coarse_step_deg), t1, rm2, c2, o, nullptr);
+    r.sweep[k] = sc.corr;
+    r.plausible_etas += sc.plausible ? 1 : 0;
     if (r.sweep[k] > -1.0 && (best < 0 || r.sweep[k] > r.sweep[best])) best = k;
   }
   if (best < 0) return r;

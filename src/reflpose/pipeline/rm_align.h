@@ -13,6 +13,7 @@
 
 #include "reflpose/core/types.h"
 #include "reflpose/rmap/rm_grid.h"
+#include "reflpose/solver/decomposition.h"
 #include "reflpose/solver/scores.h"
 
 namespace reflpose {
@@ -29,6 +30,8 @@ struct RmAlignOptions {
   double fine_step_deg = 0.1;    // refinement within +- coarse step
   double min_overlap = 0.15;     // co-observed texels / observed RM1 texels, else no score
   int max_texels = 3000;         // RM1 texels used (an even subsample)
+  GbrBounds gbr_bounds;          // eta whose decomposition is implausible is not scored
+  double sreg_exponent = 0.1;    // score x s_reg^e (0 = no prior)
   int max_corrs = 400;           // subsampling stride floor(pairs / max_corrs): all pairs when
                                  // fewer than 2 max_corrs, else max_corrs to 2 max_corrs rows
 };
@@ -42,6 +45,7 @@ struct RmAlignResult {
   std::vector<ReflectionCorr> corrs;     // texel pairs at the best eta
   std::vector<Vec2> px1, px2;            // their texel coordinates (+0.5 centres)
   std::vector<double> sweep;             // correlation per coarse eta (-1: none)
+  int plausible_etas = 0;                // coarse etas whose decomposition lies within gbr_bounds
 };
 
 // The texel map above for one distorted view-1 normal: the distorted view-2 normal that

@@ -29,6 +29,7 @@ std::string Step2Options::Check() const {
   if (!(sreg_exponent >= 0.0)) return "step2.sreg_exponent must be >= 0";
   if (!Positive(max_recompose_sq_error)) return "step2.max_recompose_sq_error must be > 0";
   if (min_inliers < 1) return "step2.min_inliers must be >= 1";
+  if (!Positive(max_abs_mu_nu) || !Positive(max_abs_log_lambda)) return "step2.max_abs_* must be > 0";
   return "";
 }
 

@@ -32,6 +32,8 @@ struct Step2Options {
   double sreg_exponent = 0.1;              // g2 = s_reg^e * mean(...) (REFERENCE-NOTES)
   double max_recompose_sq_error = 1e-3;    // decomposition check ||.||_F^2
   int min_inliers = 1;                     // fewer hard inliers = eta not resolved
+  double max_abs_mu_nu = 3.0;              // plausible GBRs (GbrBounds): decompositions beyond
+  double max_abs_log_lambda = 2.0;         // these are not candidates
   std::string Check() const;
 };
 

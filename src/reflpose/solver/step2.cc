@@ -14,13 +14,15 @@ double NowS() {
   return std::chrono::duration<double>(C::now().time_since_epoch()).count();
 }
 
+GbrBounds Bounds(const Step2Options& o) { return GbrBounds{o.max_abs_mu_nu, o.max_abs_log_lambda}; }
+
 // g2 without s_reg (the pure data term), used for the final sub-grid polish: s_reg only
 // breaks near-ties between basins; inside a basin it would bias eta away from the data.
 double DataScore(const Correspondences& corrs, const Step1Model& m, double eta,
                  const Step2Options& opt) {
   const std::optional<Decomposition> d = DecomposeG21(
       m.G21, m.angles.phi, eta, m.angles.theta, opt.max_recompose_sq_error);
-  if (!d) return -1.0;
+  if (!d || !Bounds(opt).Contains(d->g1) || !Bounds(opt).Contains(d->g2)) return -1.0;
   return ScoreReflections(corrs, d->R21, d->g1, d->g2,
                           DegToRad(opt.reflection_threshold_deg), nullptr);
 }
@@ -55,7 +57,7 @@ double EvaluateEta(const Correspondences& corrs, const Step1Model& m, double eta
                    const Step2Options& opt, Decomposition* dec) {
   const std::optional<Decomposition> d = DecomposeG21(
       m.G21, m.angles.phi, eta, m.angles.theta, opt.max_recompose_sq_error);
-  if (!d) return -1.0;
+  if (!d || !Bounds(opt).Contains(d->g1) || !Bounds(opt).Contains(d->g2)) return -1.0;
   const double data = ScoreReflections(corrs, d->R21, d->g1, d->g2,
                                        DegToRad(opt.reflection_threshold_deg), nullptr);
   if (dec) *dec = *d;

@@ -39,4 +39,15 @@ std::string ValidateCorrespondences(const Correspondences& corrs);
 // Throws std::invalid_argument only for invalid options.
 SolverReport SolveRelativePose(const Correspondences& corrs, const SolverOptions& opt);
 
+// The step-1 model of a relative rotation taken as the combined transform (G1 = G2 = I):
+// G21 = R21 normalised, (phi, theta) read off it, the pixel offset averaged over the
+// inlier rows (all rows when inliers is empty).
+Step1Model Step1ModelFromRotation(const Mat3& R21, const Correspondences& corrs, const std::vector<char>& inliers);
+
+// Step 2, joint refinement and translation from a rotation estimated otherwise instead of
+// step 1's RANSAC (paper supplement E, where an SfM rotation stands in for G21): the seed's
+// pixel + 3D inliers are scored like step 1's, then eta is resolved by the reflection rows.
+SolverReport SolveSeededByRotation(const Correspondences& corrs, const Mat3& R21_seed, const std::vector<char>& seed_inliers,
+                                   const SolverOptions& opt);
+
 }  // namespace reflpose

@@ -140,5 +140,27 @@ TEST(NoRm, ExactWithoutGbrDistortion) {
   EXPECT_LT(RotationErrorDeg(r.R21, s.R21), 1e-6);
 }
 
+// Supplement E: a rotation estimated otherwise stands in for G21. With (phi, theta) right and
+// eta off by 8 deg, the reflection rows move eta back to the truth (undistorted set).
+TEST(TwoStep, RotationSeededStepTwoResolvesEta) {
+  SyntheticOptions o;
+  o.num_pixel_normal = 300;
+  o.num_reflection = 200;
+  o.gbr_sigma = 0.0;
+  o.log_lambda_sigma = 0.0;
+  const SyntheticSet s = GenerateSynthetic(o, 21);
+  const Mat3 seed = EulerZXZToRotation(s.euler.phi, s.euler.eta + DegToRad(8.0), s.euler.theta);
+  ASSERT_GT(RotationErrorDeg(seed, s.R21), 7.0);
+  const SolverReport r = SolveSeededByRotation(s.corrs, seed, {}, SolverOptions{});
+  ASSERT_TRUE(r.eta_resolved) << r.message;
+  EXPECT_LT(RotationErrorDeg(r.R21, s.R21), 1.0);
+  // A seed no pixel + 3D row agrees with fails cleanly.
+  Correspondences few = s.corrs;
+  few.pixel_normal.resize(2);
+  const SolverReport f = SolveSeededByRotation(few, EulerZXZToRotation(1.0, 1.0, 1.0) * seed, {}, SolverOptions{});
+  EXPECT_FALSE(f.eta_resolved);
+  EXPECT_FALSE(f.message.empty());
+}
+
 }  // namespace
 }  // namespace reflpose

@@ -1,0 +1,362 @@
+#include "reflpose/pipeline/estimate.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <Eigen/Geometry>
+
+#include "reflpose/core/gbr.h"
+#include "reflpose/core/reflection.h"
+#include "reflpose/core/rotation.h"
+#include "reflpose/pipeline/rm_align.h"
+#include "reflpose/rmap/estimate.h"
+
+namespace reflpose {
+namespace {
+
+double Since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+Vec3 At(const Image& n, int x, int y) { return Vec3(n.at(x, y, 0), n.at(x, y, 1), n.at(x, y, 2)); }
+void Set(Image* n, int x, int y, const Vec3& v) {
+  for (int c = 0; c < 3; ++c) n->at(x, y, c) = static_cast<float>(v(c));
+}
+
+// Median luminance of both views' object pixels (one scale keeps the views comparable).
+double CommonIntensityScale(const Image& a, const Image& ma, const Image& b, const Image& mb) {
+  std::vector<float> lum;
+  for (const auto& [im, m] : {std::pair<const Image*, const Image*>{&a, &ma}, {&b, &mb}}) {
+    for (int y = 0; y < im->height; ++y)
+      for (int x = 0; x < im->width; ++x) {
+        if (!(m->at(x, y) > 0.5f)) continue;
+        float l = 0.0f;
+        for (int c = 0; c < 3; ++c) l += im->at(x, y, std::min(c, im->channels - 1)) / 3.0f;
+        lum.push_back(l);
+      }
+  }
+  if (lum.empty()) return 1.0;
+  std::nth_element(lum.begin(), lum.begin() + lum.size() / 2, lum.end());
+  const double s = lum[lum.size() / 2];
+  return s > 1e-12 ? s : 1.0;
+}
+
+Image Scaled(const Image& im, double s) {
+  Image out = im;
+  for (float& v : out.data) v = static_cast<float>(v / s);
+  return out;
+}
+
+void UndistortMap(Image* normals, const Image& mask, const Gbr& g) {
+  for (int y = 0; y < normals->height; ++y)
+    for (int x = 0; x < normals->width; ++x) {
+      if (!(mask.at(x, y) > 0.5f)) continue;
+      Set(normals, x, y, GbrUndistort(At(*normals, x, y), g));
+    }
+}
+
+// Stacks two equally wide images vertically (samples of two views for one RM estimate).
+Image StackRows(const Image& a, const Image& b) {
+  Image out(a.width, a.height + b.height, a.channels);
+  std::copy(a.data.begin(), a.data.end(), out.data.begin());
+  std::copy(b.data.begin(), b.data.end(), out.data.begin() + a.data.size());
+  return out;
+}
+
+// Normals of `normals` (view k) re-expressed as the view-j normals with the same mirror
+// reflection direction: n_j = refl^-1(R_jk refl(n_k)).
+Image TransferNormals(const Image& normals, const Image& mask, const Mat3& R_jk) {
+  Image out(normals.width, normals.height, 3);
+  for (int y = 0; y < normals.height; ++y)
+    for (int x = 0; x < normals.width; ++x) {
+      if (!(mask.at(x, y) > 0.5f)) continue;
+      const Vec3 n = At(normals, x, y);
+      if (n.norm() < 1e-6) continue;
+      const Vec3 l = R_jk * Reflect(n.normalized());
+      Vec3 m = l + OmegaO();
+      if (m.norm() < 1e-6) m = Vec3(1e-3, 0.0, -1e-3);  // the exact back direction: a rim texel
+      Set(&out, x, y, m.normalized());
+    }
+  return out;
+}
+
+}  // namespace
+
+Gbr ComposeGbr(const Gbr& a, const Gbr& b) {
+  return Gbr{a.mu + a.lambda * b.mu, a.nu + a.lambda * b.nu, a.lambda * b.lambda};
+}
+
+std::string EstimateOptions::Check() const {
+  if (rounds < 0 || rounds > 20) return "rounds must be in [0, 20]";
+  if (!(consolidate_sigma_px > 0.0)) return "consolidate_sigma_px must be > 0";
+  if (threads < 1) return "threads must be >= 1";
+  if (seed != "auto" && seed != "two-step") return "seed must be auto or two-step";
+  if (single_view.work_size != matcher.work_size) return "single-view and matcher working sizes differ";
+  std::string s = single_view.Check();
+  if (!s.empty()) return s;
+  return solver.Check();
+}
+
+double ConsolidateNormals(Image* normals1, const Image& mask1, Image* normals2, const Image& mask2,
+                          const std::vector<Vec2>& px1, const std::vector<Vec2>& px2, const std::vector<char>& inliers,
+                          const Mat3& R21, double sigma) {
+  struct Fix { Vec2 p; Vec3 w; };  // position and rotation vector of a correction
+  std::vector<Fix> f1, f2;
+  double sum_deg = 0.0;
+  const int S = normals1->width;
+  for (size_t k = 0; k < px1.size() && k < inliers.size(); ++k) {
+    if (!inliers[k]) continue;
+    const int x1 = std::clamp(static_cast<int>(px1[k].x()), 0, S - 1), y1 = std::clamp(static_cast<int>(px1[k].y()), 0, S - 1);
+    const int x2 = std::clamp(static_cast<int>(px2[k].x()), 0, S - 1), y2 = std::clamp(static_cast<int>(px2[k].y()), 0, S - 1);
+    const Vec3 a = At(*normals1, x1, y1), b = R21 * At(*normals2, x2, y2);
+    if (a.norm() < 1e-6 || b.norm() < 1e-6) continue;
+    const Vec3 m = (a.normalized() + b.normalized()).normalized();
+    auto rotvec = [](const Vec3& from, const Vec3& to) {
+      const Vec3 c = from.normalized().cross(to);
+      const double s = c.norm(), ang = std::atan2(s, from.normalized().dot(to));
+      return s < 1e-12 ? Vec3(Vec3::Zero()) : Vec3(c / s * ang);
+    };
+    const Vec3 w1 = rotvec(a, m);
+    f1.push_back({px1[k], w1});
+    f2.push_back({px2[k], R21.transpose() * rotvec(b, m)});  // view-2 frame
+    sum_deg += RadToDeg(w1.norm());
+  }
+  if (f1.empty()) return 0.0;
+  auto apply = [sigma](Image* n, const Image& mask, const std::vector<Fix>& fixes) {
+    const double inv = 1.0 / (2.0 * sigma * sigma);
+    const double cutoff = 9.0 * sigma * sigma;
+    for (int y = 0; y < n->height; ++y)
+      for (int x = 0; x < n->width; ++x) {
+        if (!(mask.at(x, y) > 0.5f)) continue;
+        Vec3 acc = Vec3::Zero();
+        double ws = 0.0;
+        for (const Fix& f : fixes) {
+          const double dx = x + 0.5 - f.p.x(), dy = y + 0.5 - f.p.y(), d2 = dx * dx + dy * dy;
+          if (d2 > cutoff) continue;
+          const double w = std::exp(-d2 * inv);
+          acc += w * f.w;
+          ws += w;
+        }
+        if (ws <= 0.0) continue;
+        // Normalised where matches are dense, fading to zero where they are sparse.
+        const Vec3 w = acc / std::max(ws, 1.0);
+        const double ang = w.norm();
+        if (ang < 1e-12) continue;
+        const Vec3 v = Eigen::AngleAxisd(ang, w / ang) * At(*n, x, y);
+        Set(n, x, y, v.normalized());
+      }
+  };
+  apply(normals1, mask1, f1);
+  apply(normals2, mask2, f2);
+  return sum_deg / f1.size();
+}
+
+void EstimateTwoViewRms(const Image& normals1, const Image& image1, const Image& mask1, const Image& normals2,
+                        const Image& image2, const Image& mask2, const Mat3& R21, const RmEstimateOptions& o,
+                        RmGrid* rm1, RmGrid* rm2) {
+  const Image n2in1 = TransferNormals(normals2, mask2, R21);
+  const Image n1in2 = TransferNormals(normals1, mask1, R21.transpose());
+  const Image im = StackRows(image1, image2), mk = StackRows(mask1, mask2);
+  *rm1 = EstimateRm(StackRows(normals1, n2in1), im, mk, o);
+  *rm2 = EstimateRm(StackRows(n1in2, normals2), im, mk, o);
+}
+
+EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Image& image2_in, const Image& mask2,
+                            const EstimateOptions& o, const std::function<void(const std::string&)>& progress) {
+  const std::string bad = o.Check();
+  if (!bad.empty()) throw std::invalid_argument("invalid estimate options: " + bad);
+  auto say = [&](const std::string& s) {
+    if (progress) progress(s);
+  };
+  const auto t_total = std::chrono::steady_clock::now();
+  ValidateViewInput(ViewInput{image1_in, mask1, {}}, "view 1", o.single_view.min_mask_pixels, false);
+  ValidateViewInput(ViewInput{image2_in, mask2, {}}, "view 2", o.single_view.min_mask_pixels, false);
+  EstimateResult res;
+  res.intensity_scale = o.normalize_intensity ? CommonIntensityScale(image1_in, mask1, image2_in, mask2) : 1.0;
+  const Image image1 = Scaled(image1_in, res.intensity_scale), image2 = Scaled(image2_in, res.intensity_scale);
+
+  // Single view.
+  auto t = std::chrono::steady_clock::now();
+  SingleViewOptions sv = o.single_view;
+  sv.integrate = false;  // integrated once, from the final normals
+  sv.threads = o.threads;
+  say("single view: view 1");
+  res.view1 = EstimateSingleView(image1, mask1, sv);
+  say("single view: view 2");
+  res.view2 = EstimateSingleView(image2, mask2, sv);
+  res.time_single_view_s = Since(t);
+  char line[256];
+  std::snprintf(line, sizeof line, "single view: done in %.2f s", res.time_single_view_s);
+  say(line);
+
+  ViewInput c1{res.view1.input.image, res.view1.input.mask, res.view1.normals};
+  ViewInput c2{res.view2.input.image, res.view2.input.mask, res.view2.normals};
+  MatchPipelineOptions mo = o.matcher;
+  mo.threads = o.threads;
+  mo.align_solver = o.solver;
+  if (!o.use_rm) mo.rm_matcher = "none";
+
+  Gbr total1, total2;  // accumulated undistortion of the network normals
+  Mat3 prev_R = Mat3::Identity();
+  bool have_prev = false;
+  for (int round = 0; round <= o.rounds; ++round) {
+    EstimateRound rr;
+    rr.round = round;
+    ViewInput n1 = c1, n2 = c2;  // this round's normals (kept only if the round succeeds)
+    Gbr next1 = total1, next2 = total2;
+    RmGrid rm1, rm2;
+    const auto t_round = std::chrono::steady_clock::now();
+    if (round == 0) {
+      t = std::chrono::steady_clock::now();
+      rm1 = EstimateRm(n1.normals, n1.image, n1.mask, mo.rm);
+      rm2 = EstimateRm(n2.normals, n2.image, n2.mask, mo.rm);
+      rr.time_rm_s = Since(t);
+    } else {
+      std::snprintf(line, sizeof line, "joint refinement round %d/%d: consolidating the normal maps", round, o.rounds);
+      say(line);
+      t = std::chrono::steady_clock::now();
+      const std::vector<char>& inl = o.use_rm ? res.report.pixel_normal_inliers : res.no_rm.inliers;
+      if (o.use_rm) {  // (a) undistort with this round's input GBRs
+        UndistortMap(&n1.normals, n1.mask, res.report.g1);
+        UndistortMap(&n2.normals, n2.mask, res.report.g2);
+        next1 = ComposeGbr(total1, res.report.g1);
+        next2 = ComposeGbr(total2, res.report.g2);
+      }
+      rr.mean_consolidation_deg = ConsolidateNormals(&n1.normals, n1.mask, &n2.normals, n2.mask, res.match.px1, res.match.px2,
+                                                     inl, res.R21, o.consolidate_sigma_px);
+      rr.time_consolidate_s = Since(t);
+      t = std::chrono::steady_clock::now();
+      if (o.use_rm) {  // (b) both views' samples in each RM
+        EstimateTwoViewRms(n1.normals, n1.image, n1.mask, n2.normals, n2.image, n2.mask, res.R21, mo.rm, &rm1, &rm2);
+      } else {
+        rm1 = EstimateRm(n1.normals, n1.image, n1.mask, mo.rm);
+        rm2 = EstimateRm(n2.normals, n2.image, n2.mask, mo.rm);
+      }
+      rr.time_rm_s = Since(t);
+    }
+    // (c) match and solve.
+    std::snprintf(line, sizeof line, "%s: matching", round == 0 ? "matching" : ("joint refinement round " + std::to_string(round)).c_str());
+    say(line);
+    t = std::chrono::steady_clock::now();
+    MatchResult m = MatchCropped(n1, res.view1.crop, std::move(rm1), n2, res.view2.crop, std::move(rm2), mo);
+    rr.time_match_s = Since(t);
+    rr.pixel_matches = static_cast<int>(m.corrs.pixel_normal.size());
+    rr.reflection_matches = static_cast<int>(m.corrs.reflection.size());
+    rr.match_note = m.note;
+    t = std::chrono::steady_clock::now();
+    SolverReport rep;
+    NoRmResult nr;
+    if (o.use_rm) {
+      rep = SolveRelativePose(m.corrs, o.solver);
+      rr.strategy = "two-step";
+      if (!rep.eta_resolved && o.seed == "auto" && rr.pixel_matches >= 2) {
+        // Supplement E: the w/o-RM rotation as G21, the RMs aligned from it, step 2.
+        const NoRmResult seed = SolveNoRm(m.corrs, o.solver.step1);
+        if (seed.ok) {
+          Correspondences c = m.corrs;
+          const Step1Model sm = Step1ModelFromRotation(seed.R21, c, seed.inliers);
+          const RmGrid& a1 = m.rm1;
+          const RmGrid& a2 = m.rm2;
+          const RmAlignResult al = AlignRmsOverEta(sm, a1, a2, mo.rm_align);
+          if (al.ok) {
+            c.reflection = al.corrs;
+            SolverReport seeded = SolveSeededByRotation(c, seed.R21, seed.inliers, o.solver);
+            rr.seed_note = "two-step: " + rep.message;
+            if (seeded.eta_resolved) {
+              rep = std::move(seeded);
+              m.corrs = std::move(c);
+              m.rm_px1 = al.px1;
+              m.rm_px2 = al.px2;
+              rr.strategy = "rotation-seeded";
+              rr.reflection_matches = static_cast<int>(m.corrs.reflection.size());
+            } else {
+              rr.seed_note += "; rotation-seeded: " + seeded.message;
+            }
+          } else {
+            rr.seed_note = "two-step: " + rep.message + "; rotation-seeded: the RMs share no plausible eta";
+          }
+        }
+      }
+      rr.ok = rep.eta_resolved;
+      rr.message = rep.message;
+      if (rr.ok) {
+        rr.R21 = rep.R21;
+        rr.g1 = rep.g1;
+        rr.g2 = rep.g2;
+        for (char c : rep.pixel_normal_inliers) rr.pixel_inliers += c ? 1 : 0;
+        for (char c : rep.reflection_inliers) rr.reflection_inliers += c ? 1 : 0;
+      }
+    } else {
+      nr = rr.pixel_matches >= 2 ? SolveNoRm(m.corrs, o.solver.step1) : NoRmResult{};
+      rr.ok = nr.ok;
+      rr.message = nr.ok ? "" : "the w/o-RM solver found no rotation from " + std::to_string(rr.pixel_matches) + " pixel + 3D matches";
+      rr.R21 = nr.R21;
+      rr.pixel_inliers = nr.num_inliers;
+      rr.strategy = "no-rm";
+    }
+    rr.time_solve_s = Since(t);
+    if (rr.ok && have_prev) rr.change_deg = RotationErrorDeg(rr.R21, prev_R);
+    const double round_s = Since(t_round);
+    if (round == 0) {
+      res.time_match_s = rr.time_rm_s + rr.time_match_s;
+      res.time_solve_s = rr.time_solve_s;
+    } else {
+      res.time_joint_s += round_s;
+    }
+    if (rr.ok) {
+      std::snprintf(line, sizeof line,
+                    "%s (%s): %d pixel+3D matches (%d inliers), %d reflection (%d inliers), euler zxz (%.1f, %.1f, %.1f) deg, change %.2f deg, %.2f s",
+                    round == 0 ? "solve" : ("joint refinement round " + std::to_string(round)).c_str(), rr.strategy.c_str(), rr.pixel_matches,
+                    rr.pixel_inliers, rr.reflection_matches, rr.reflection_inliers,
+                    RadToDeg(RotationToEulerZXZ(rr.R21).phi), RadToDeg(RotationToEulerZXZ(rr.R21).eta),
+                    RadToDeg(RotationToEulerZXZ(rr.R21).theta), rr.change_deg, round_s);
+    } else {
+      std::snprintf(line, sizeof line, "%s failed: %s", round == 0 ? "solve" : ("joint refinement round " + std::to_string(round)).c_str(),
+                    rr.message.c_str());
+    }
+    say(line);
+    res.rounds.push_back(rr);
+    if (!rr.ok) {  // keep the last round that solved (its matches are shown when none did)
+      if (!res.ok) res.match = std::move(m);
+      break;
+    }
+    c1 = std::move(n1);
+    c2 = std::move(n2);
+    total1 = next1;
+    total2 = next2;
+    res.match = std::move(m);
+    res.report = std::move(rep);
+    res.no_rm = std::move(nr);
+    res.R21 = rr.R21;
+    res.ok = true;
+    prev_R = rr.R21;
+    have_prev = true;
+  }
+  if (!res.ok) {
+    res.message = res.rounds.empty() ? "no round ran" : res.rounds.front().message;
+  } else if (res.rounds.back().ok == false) {
+    res.message = "joint refinement round " + std::to_string(res.rounds.back().round) + " failed (" + res.rounds.back().message +
+                  "); the pose of round " + std::to_string(res.rounds.back().round - 1) + " is kept";
+  }
+  if (res.ok && o.use_rm) {
+    res.g1 = ComposeGbr(total1, res.report.g1);
+    res.g2 = ComposeGbr(total2, res.report.g2);
+    // Final normals undistorted by the last solve too.
+    UndistortMap(&c1.normals, c1.mask, res.report.g1);
+    UndistortMap(&c2.normals, c2.mask, res.report.g2);
+  }
+  res.normals1 = c1.normals;
+  res.normals2 = c2.normals;
+  if (res.ok && o.use_rm) {  // the final normals' two-view RMs
+    EstimateTwoViewRms(c1.normals, c1.image, c1.mask, c2.normals, c2.image, c2.mask, res.R21, mo.rm, &res.rm1, &res.rm2);
+  } else {  // one view's samples each
+    res.rm1 = EstimateRm(c1.normals, c1.image, c1.mask, mo.rm);
+    res.rm2 = EstimateRm(c2.normals, c2.image, c2.mask, mo.rm);
+  }
+  res.time_total_s = Since(t_total);
+  return res;
+}
+
+}  // namespace reflpose

@@ -1,0 +1,102 @@
+// Two photos in, relative camera pose and shape out (issue 6; paper 3.5-3.6): single-view
+// shape for each image, normal-map features and dense matching, reflection
+// correspondences, the two-step solver, then joint refinement rounds:
+//   (a) undistort both normal maps with the estimated G1, G2 and consolidate them under the
+//       current pose (matched surface points get one normal in 3D, n1 = R21 n2; the
+//       correction is spread smoothly over each map),
+//   (b) re-estimate both RMs from the samples of both views (the environment is shared:
+//       a view-2 sample's reflection direction maps into view 1 through R21),
+//   (c) re-match and re-solve.
+// The GBRs of successive rounds compose (G_total = G_round1 G_round2 ...), so the reported
+// gbr1 / gbr2 relate the final solve to the single-view networks' raw normals.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "reflpose/core/image.h"
+#include "reflpose/pipeline/matcher.h"
+#include "reflpose/pipeline/single_view.h"
+#include "reflpose/solver/no_rm.h"
+#include "reflpose/solver/two_step.h"
+
+namespace reflpose {
+
+struct EstimateOptions {
+  SingleViewOptions single_view;   // single-view model, working size, depth fit
+  MatchPipelineOptions matcher;    // normal feature model, reflection matcher (align by default)
+  SolverOptions solver;            // two-step solver
+  int rounds = 3;                  // joint refinement rounds (0 = the "no-joint" ablation)
+  bool use_rm = true;              // false: the "no-rm" ablation (SolveNoRm, no RMs, no GBR)
+  // When the two-step solver does not resolve eta (step 1 on noisy single-view normals
+  // often gives a G21 with no plausible decomposition), "auto" retries with the w/o-RM
+  // rotation standing in for G21 (paper supplement E): the RMs are aligned from it and step 2
+  // resolves eta. "two-step" never retries. The strategy used is reported per round.
+  std::string seed = "auto";
+  double consolidate_sigma_px = 6.0;  // spread of a matched pixel's normal correction [working px]
+  bool normalize_intensity = true; // divide both images by one common scale (median object luminance)
+  int threads = 2;                 // torch threads (single view and features)
+  std::string Check() const;       // empty when valid
+};
+
+struct EstimateRound {
+  int round = 0;                   // 0 = before joint refinement
+  bool ok = false;                 // pose estimated in this round
+  std::string message;             // the solver's message when !ok
+  Mat3 R21 = Mat3::Identity();     // this round's pose (valid when ok)
+  Gbr g1, g2;                      // GBRs of this round's solve (relative to its input normals)
+  int pixel_matches = 0, reflection_matches = 0;
+  int pixel_inliers = 0, reflection_inliers = 0;
+  double change_deg = 0.0;         // rotation change from the previous round [deg]
+  double mean_consolidation_deg = 0.0;  // (a): mean normal correction applied before the match [deg]
+  std::string match_note;          // the matcher's note (e.g. the RM alignment's eta and score)
+  std::string strategy;            // "two-step", "rotation-seeded" (after the two-step failed: why in seed_note) or "no-rm"
+  std::string seed_note;
+  double time_consolidate_s = 0, time_rm_s = 0, time_match_s = 0, time_solve_s = 0;  // [s]
+};
+
+struct EstimateResult {
+  bool ok = false;                 // a pose was estimated (eta resolved)
+  std::string message;             // why not, when !ok
+  Mat3 R21 = Mat3::Identity();     // cam1_from_cam2 (input frames)
+  Gbr g1, g2;                      // total GBR of each view's network normals
+  SolverReport report;             // the final round's solver report (its GBRs are the round's)
+  NoRmResult no_rm;                // the final round's result with use_rm false
+  std::vector<EstimateRound> rounds;
+  SingleViewResult view1, view2;   // the single-view results (network normals, RM, depth)
+  Image normals1, normals2;        // final working-size normals (undistorted, consolidated)
+  RmGrid rm1, rm2;                 // final RMs (reflection layout)
+  MatchResult match;               // the final round's matches
+  double intensity_scale = 1.0;    // the images were divided by this
+  double time_single_view_s = 0, time_match_s = 0, time_solve_s = 0, time_joint_s = 0, time_total_s = 0;
+};
+
+// progress(stage line) is called at the start and end of every stage. Throws
+// std::invalid_argument with a one-line reason on bad input (see ValidateViewInput and
+// EstimateSingleView) or options, std::runtime_error when a model cannot be loaded. A pose
+// that cannot be estimated is not an exception: ok = false with the reason.
+EstimateResult EstimatePose(const Image& image1, const Image& mask1, const Image& image2, const Image& mask2,
+                            const EstimateOptions& options,
+                            const std::function<void(const std::string&)>& progress = {});
+
+// Spreads the per-match corrections that make matched normals agree in 3D (n1 = R21 n2,
+// both moved half way) over each map, Gaussian-weighted by image distance (sigma) and
+// fading to 0 far from every match. Inputs: working-size normal maps and masks, matched
+// crop pixels and the inlier flags. Returns the mean correction angle [deg] over the
+// matches; the maps are modified in place.
+double ConsolidateNormals(Image* normals1, const Image& mask1, Image* normals2, const Image& mask2,
+                          const std::vector<Vec2>& px1, const std::vector<Vec2>& px2, const std::vector<char>& inliers,
+                          const Mat3& R21, double sigma_px);
+
+// RMs of both views (reflection layout) from the samples of both: view 2's (normal,
+// radiance) samples are mapped into view 1 by their reflection directions (l1 = R21 l2,
+// n1 = refl^-1(l1)) and view 1's into view 2 by R21^T.
+void EstimateTwoViewRms(const Image& normals1, const Image& image1, const Image& mask1, const Image& normals2,
+                        const Image& image2, const Image& mask2, const Mat3& R21, const RmEstimateOptions& options,
+                        RmGrid* rm1, RmGrid* rm2);
+
+// G_a G_b as GBR parameters (the product of two GBRs is a GBR).
+Gbr ComposeGbr(const Gbr& a, const Gbr& b);
+
+}  // namespace reflpose
