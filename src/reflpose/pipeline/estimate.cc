@@ -249,7 +249,8 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     SolverReport rep;
     NoRmResult nr;
     if (o.use_rm) {
-      rep = SolveRelativePose(m.corrs, o.solver);
+      // The RM alignment already ran step 1 on these pixel rows with these options.
+      rep = m.step1.ok ? SolveFromStep1(m.corrs, m.step1, o.solver) : SolveRelativePose(m.corrs, o.solver);
       rr.strategy = "two-step";
       if (!rep.eta_resolved && o.seed == "auto" && rr.pixel_matches >= 2) {
         // Supplement E: the w/o-RM rotation as G21, the RMs aligned from it, step 2.

@@ -9,6 +9,7 @@
 #include "reflpose/core/rm_layout.h"
 #include "reflpose/core/rotation.h"
 #include "reflpose/nn/feature_extractor.h"
+#include "reflpose/solver/step1.h"
 #include "reflpose/pipeline/rm_align.h"
 #include "reflpose/solver/two_step.h"
 #include "reflpose/rmap/rm_features.h"
@@ -198,13 +199,21 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   };
   if (o.rm_matcher == "align") {
     // Step 1 of the solver on the pixel rows, then the eta sweep of the RMs' agreement.
-    const SolverReport s1 = SolveRelativePose(r.corrs, o.align_solver);
-    if (!s1.step1_ok) {
-      r.note = "RM alignment needs step 1 of the solver, which failed: " + s1.message;
+    const std::string bad = o.align_solver.Check();
+    if (!bad.empty()) throw std::invalid_argument("invalid solver options: " + bad);
+    Correspondences unit = r.corrs;  // unit in double precision, as SolveRelativePose makes them
+    for (PixelNormalCorr& c : unit.pixel_normal) {
+      c.n1.normalize();
+      c.n2.normalize();
+    }
+    r.step1 = RunStep1(unit, o.align_solver.step1);
+    const Step1Result& s1 = r.step1;
+    if (!s1.ok) {
+      r.note = "RM alignment needs step 1 of the solver, which failed: step 1 failed: " + s1.message;
       r.time_match_s += Since(t);
       return r;
     }
-    const RmAlignResult a = AlignRmsOverEta(s1.step1.model, rm1, rm2, o.rm_align);
+    const RmAlignResult a = AlignRmsOverEta(s1.model, rm1, rm2, o.rm_align);
     if (!a.ok) {
       r.note = a.plausible_etas == 0
                    ? "RM alignment: no eta decomposes step 1's G21 into plausible GBRs (|mu|, |nu| <= " +

@@ -13,6 +13,7 @@
 #include "reflpose/pipeline/rm_align.h"
 #include "reflpose/rmap/estimate.h"
 #include "reflpose/solver/options.h"
+#include "reflpose/solver/step1.h"
 
 namespace reflpose {
 
@@ -61,6 +62,8 @@ struct MatchResult {
   std::vector<Vec2> px1, px2;             // matched pixels in crop coordinates (per row)
   std::vector<Vec2> rm_px1, rm_px2;       // matched RM texels (x = column + 0.5, y = row + 0.5; per reflection row)
   std::string note;                       // e.g. why there are no reflection rows
+  Step1Result step1;                      // rm_matcher "align": step 1 on the pixel rows (align_solver), reusable by
+                                          // SolveFromStep1; ok = false with other matchers
   double time_crop_s = 0, time_rm_s = 0, time_features_s = 0, time_match_s = 0;  // [s]
 };
 

@@ -101,6 +101,18 @@ SolverReport SolveRelativePose(const Correspondences& input, const SolverOptions
   });
 }
 
+SolverReport SolveFromStep1(const Correspondences& input, const Step1Result& step1, const SolverOptions& opt) {
+  return Timed(input, opt, [&](const Correspondences& corrs, SolverReport& rep) {
+    rep.step1 = step1;
+    rep.step1_ok = step1.ok;
+    if (!rep.step1_ok) {
+      rep.message = "step 1 failed: " + step1.message;
+      return;
+    }
+    SolveAfterStep1(corrs, opt, rep);
+  });
+}
+
 Step1Model Step1ModelFromRotation(const Mat3& R21, const Correspondences& corrs, const std::vector<char>& inliers) {
   Step1Model m;
   m.G21 = R21;

@@ -39,6 +39,11 @@ std::string ValidateCorrespondences(const Correspondences& corrs);
 // Throws std::invalid_argument only for invalid options.
 SolverReport SolveRelativePose(const Correspondences& corrs, const SolverOptions& opt);
 
+// Step 2, joint refinement and translation after a step 1 already run on the same
+// pixel + 3D rows with the same options (e.g. by the RM alignment): the same report as
+// SolveRelativePose without repeating the RANSAC. time_total_s covers this call only.
+SolverReport SolveFromStep1(const Correspondences& corrs, const Step1Result& step1, const SolverOptions& opt);
+
 // The step-1 model of a relative rotation taken as the combined transform (G1 = G2 = I):
 // G21 = R21 normalised, (phi, theta) read off it, the pixel offset averaged over the
 // inlier rows (all rows when inliers is empty).

@@ -162,5 +162,28 @@ TEST(TwoStep, RotationSeededStepTwoResolvesEta) {
   EXPECT_FALSE(f.message.empty());
 }
 
+// Reusing an earlier step 1 gives exactly the report of a full solve.
+TEST(TwoStep, SolveFromStep1MatchesTheFullSolve) {
+  const SyntheticSet s = GenerateSynthetic(RealisticSyntheticOptions(), 5);
+  const SolverOptions opt;
+  const SolverReport full = SolveRelativePose(s.corrs, opt);
+  ASSERT_TRUE(full.eta_resolved) << full.message;
+  Correspondences unit = s.corrs;  // SolveRelativePose runs step 1 on unit normals
+  for (PixelNormalCorr& c : unit.pixel_normal) {
+    c.n1.normalize();
+    c.n2.normalize();
+  }
+  const SolverReport reused = SolveFromStep1(s.corrs, RunStep1(unit, opt.step1), opt);
+  ASSERT_TRUE(reused.eta_resolved) << reused.message;
+  EXPECT_EQ(RotationErrorDeg(full.R21, reused.R21), 0.0);
+  EXPECT_EQ(full.g1.mu, reused.g1.mu);
+  EXPECT_EQ(full.reflection_inliers, reused.reflection_inliers);
+  Step1Result failed;
+  failed.message = "no model";
+  const SolverReport f = SolveFromStep1(s.corrs, failed, opt);
+  EXPECT_FALSE(f.step1_ok);
+  EXPECT_NE(f.message.find("no model"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace reflpose
