@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "commands.h"
+#include "estimate_args.h"
 #include "reflpose/pipeline/pairs_bench.h"
 #include "reflpose/pipeline/shape_bench.h"
 #include "reflpose/io/json_util.h"
@@ -108,10 +109,10 @@ void RunBenchSolver(const BenchSolverArgs& a) {
 
 struct BenchMatchArgs {
   std::string pairs, model, model_rmap, out, rm_matcher = "align";
-  int max_pairs = 0, threads = 2;
+  int max_pairs = 0, threads = 2, guided_rounds = 1;
   uint64_t seed = 1;
-  bool no_distort = false, no_mutual = false, force = false, solve = false;
-  double spread_fraction = 0.95, noise = 3.0, ratio = 0.9;
+  bool no_distort = false, no_mutual = false, force = false, solve = false, guided = false;
+  double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0;
   std::vector<double> scales{1.0};
   std::string align_score = "absdiff";
 };
@@ -135,6 +136,10 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.normal_match.mutual = !a.no_mutual;
   o.matcher.rm_match.ratio = a.ratio;
   o.matcher.normal_scales = a.scales;
+  o.matcher.guided = a.guided;
+  o.matcher.guided_pixel_px = a.guided_pixel;
+  o.matcher.guided_rounds = a.guided_rounds;
+  o.matcher.guided_normal_deg = a.guided_normal;
   o.matcher.rm_align.score = a.align_score == "correlation" ? RmAlignScore::kCorrelation : RmAlignScore::kAbsDifference;
   o.distort = !a.no_distort;
   o.noise_deg = a.noise;
@@ -168,7 +173,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     }
     nlohmann::json row = {{"pair", p.name}, {"matches", p.matches}, {"correct", p.correct}, {"precision", p.precision},
                           {"rm_matches", p.rm_matches}, {"rm_correct", p.rm_correct}, {"rm_precision", p.rm_precision},
-                          {"time_s", p.time_s}};
+                          {"time_s", p.time_s}, {"match_note", p.match_note}};
     if (a.solve) {
       row["solved"] = p.solved;
       row["rotation_error_deg"] = p.solved ? nlohmann::json(p.rotation_error_deg) : nlohmann::json(nullptr);
@@ -312,12 +317,9 @@ void RunBenchShape(const BenchShapeArgs& a) {
 struct BenchPairsArgs {
   std::string pairs, out, outputs_dir;
   std::vector<std::string> methods = {"full"};
-  std::string model_sfs = std::string(REFLPOSE_SOURCE_DIR) + "/models/sfs/model.pt";
-  std::string model_normal = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
+  EstimateCliArgs common;
   std::string model_normal_noaug = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_nogbr/model.pt";
-  int max_pairs = 0, rounds = 3, threads = 2;
-  double normal_threshold = 20.0, reflection_threshold = 10.0;
-  uint64_t seed = 1;
+  int max_pairs = 0;
   bool force = false;
 };
 
@@ -327,22 +329,13 @@ void RunBenchPairs(const BenchPairsArgs& a) {
   if (!a.out.empty()) PrepareOutputDir(a.out, a.force);
   PairsBenchOptions o;
   o.methods = methods;
-  o.estimate.single_view.model = a.model_sfs;
-  o.estimate.matcher.normal_model = a.model_normal;
-  o.estimate.rounds = a.rounds;
-  o.estimate.threads = a.threads;
-  o.estimate.solver.step1.ransac.seed = a.seed;
-  o.estimate.solver.step1.normal_threshold_deg = a.normal_threshold;
-  o.estimate.solver.step2.reflection_threshold_deg = a.reflection_threshold;
+  o.estimate = MakeEstimateOptions(a.common);
   o.no_aug_normal_model = a.model_normal_noaug;
-  o.baseline.seed = a.seed;
+  o.baseline.seed = a.common.seed;
   o.max_pairs = a.max_pairs;
   o.outputs_dir = a.outputs_dir;
   const std::string bad = o.Check();
   if (!bad.empty()) throw CommandError("invalid option: " + bad);
-  for (const std::string& m : {a.model_sfs, a.model_normal}) {
-    if (!std::filesystem::exists(m)) throw CommandError(m + ": model file not found");
-  }
   if (!a.outputs_dir.empty()) PrepareOutputDir(a.outputs_dir, a.force);
   std::vector<PairsBenchRow> rows;
   try {
@@ -415,6 +408,10 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--threads", m->threads, "torch threads")->capture_default_str();
   ms->add_flag("--no-distort", m->no_distort, "no GBR distortion");
   ms->add_flag("--no-mutual", m->no_mutual, "no mutual check");
+  ms->add_flag("--guided", m->guided, "guided re-matching of the normal features under step 1's model");
+  ms->add_option("--guided-rounds", m->guided_rounds, "guided re-matching rounds")->check(CLI::PositiveNumber)->capture_default_str();
+  ms->add_option("--guided-pixel", m->guided_pixel, "guided re-matching pixel gate [input px] (0 = step 1's T_I)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_option("--guided-normal", m->guided_normal, "guided re-matching normal gate [deg] (0 = step 1's T_N)")->check(CLI::NonNegativeNumber)->capture_default_str();
   ms->add_option("--out", m->out, "per-pair JSON");
   ms->add_flag("--force", m->force, "overwrite --out");
   ms->callback([m]() { RunBenchMatch(*m); });
@@ -439,14 +436,8 @@ void RegisterBenchCommand(CLI::App& app) {
   ps->add_option("--method", bp->methods, "full, no-rm, no-joint, no-aug, colmap, sift, ortho-sfm, identity (reference: R21 = I) (repeat or comma-separate), or all")
       ->delimiter(',')->capture_default_str();
   ps->add_option("--max-pairs", bp->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
-  ps->add_option("--rounds", bp->rounds, "joint refinement rounds of full / no-rm / no-aug")->capture_default_str();
-  ps->add_option("--model-sfs", bp->model_sfs, "single-view model")->capture_default_str();
-  ps->add_option("--model-normal", bp->model_normal, "normal-map feature extractor")->capture_default_str();
+  AddEstimateCliOptions(ps, &bp->common);
   ps->add_option("--model-normal-noaug", bp->model_normal_noaug, "extractor trained without GBR augmentation (no-aug)")->capture_default_str();
-  ps->add_option("--threads", bp->threads, "torch threads")->capture_default_str();
-  ps->add_option("--seed", bp->seed, "RANSAC seed")->capture_default_str();
-  ps->add_option("--normal-threshold", bp->normal_threshold, "solver T_N [deg]")->check(CLI::PositiveNumber)->capture_default_str();
-  ps->add_option("--reflection-threshold", bp->reflection_threshold, "solver T_R [deg]")->check(CLI::PositiveNumber)->capture_default_str();
   ps->add_option("--out", bp->out, "output directory: pairs.json (per-pair rows, summary) and table.txt");
   ps->add_option("--outputs-dir", bp->outputs_dir, "write every estimate's outputs (pose.json, matches.png, cameras.png, ...) here");
   ps->add_flag("--force", bp->force, "write into non-empty output directories");

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "estimate_args.h"
 #include "reflpose/core/rotation.h"
 #include "reflpose/pipeline/estimate_output.h"
 #include "reflpose/render/pair_io.h"
@@ -30,7 +31,8 @@ struct DemoArgs {
   std::string out = "reflpose_demo";
   std::string mesh = "/usr/share/glmark2/models/bunny.obj";
   std::string hdri = "/usr/share/blender/datafiles/studiolights/world/forest.exr";
-  int resolution = 256, threads = 2;
+  int resolution = 256;
+  EstimateCliArgs common;  // the estimate's options (its seed is --seed)
   bool synthetic = false, force = false;
 };
 
@@ -64,11 +66,9 @@ void RunDemo(const DemoArgs& a) {
   for (const std::string& f : {a.mesh, a.hdri}) {
     if (!fs::exists(f)) throw CommandError(f + " not found: install Debian's glmark2-data and blender-data (scripts/setup.sh does)");
   }
-  const std::string sfs = std::string(REFLPOSE_SOURCE_DIR) + "/models/sfs/model.pt";
-  const std::string feat = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
-  for (const std::string& m : {sfs, feat}) {
-    if (!fs::exists(m)) throw CommandError(m + ": model file not found");
-  }
+  EstimateCliArgs common = a.common;
+  common.seed = a.seed;
+  const EstimateOptions o = MakeEstimateOptions(common);
   // A directory of an earlier demo run (demo.json inside) is ours to overwrite.
   PrepareOutputDir(a.out, a.force || fs::exists(a.out + "/demo.json"));
   fs::create_directories(a.out + "/pair");
@@ -92,11 +92,6 @@ void RunDemo(const DemoArgs& a) {
   // Estimate from the images and masks only (as `reflpose estimate` reads them).
   const Image im1 = ReadImageLinear(a.out + "/pair/view1.exr"), m1 = ReadMask(a.out + "/pair/mask1.png");
   const Image im2 = ReadImageLinear(a.out + "/pair/view2.exr"), m2 = ReadMask(a.out + "/pair/mask2.png");
-  EstimateOptions o;
-  o.single_view.model = sfs;
-  o.matcher.normal_model = feat;
-  o.threads = a.threads;
-  o.solver.step1.ransac.seed = a.seed;
   std::printf("estimating from the two images and masks:\n");
   const EstimateResult r = EstimatePose(im1, m1, im2, m2, o, [](const std::string& s) { std::printf("  [estimate] %s\n", s.c_str()); std::fflush(stdout); });
   const std::string est = a.out + "/estimate";
@@ -136,7 +131,8 @@ void RegisterDemoCommand(CLI::App& app) {
   sub->add_option("--resolution", a->resolution, "image side [px]")->check(CLI::Range(64, 1024))->capture_default_str();
   sub->add_option("--mesh", a->mesh, "mesh (OBJ)")->capture_default_str();
   sub->add_option("--hdri", a->hdri, "environment map (EXR/HDR)")->capture_default_str();
-  sub->add_option("--threads", a->threads, "torch threads")->capture_default_str();
+  sub->add_option("--threads", a->common.threads, "torch threads")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--rounds", a->common.rounds, "joint refinement rounds of the estimate")->check(CLI::NonNegativeNumber)->capture_default_str();
   sub->add_flag("--synthetic", a->synthetic, "solver-only demo on synthetic correspondences");
   sub->add_flag("--force", a->force, "write into a non-empty output directory");
   sub->callback([a]() { RunDemo(*a); });

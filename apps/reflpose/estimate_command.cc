@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "commands.h"
+#include "estimate_args.h"
 #include "reflpose/core/rotation.h"
 #include "reflpose/io/image_io.h"
 #include "reflpose/pipeline/estimate_output.h"
@@ -20,32 +21,19 @@ namespace {
 
 struct EstimateArgs {
   std::string image1, mask1, image2, mask2, out;
-  std::string model_sfs = std::string(REFLPOSE_SOURCE_DIR) + "/models/sfs/model.pt";
-  std::string model_normal = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
+  EstimateCliArgs common;
   std::string rm_matcher = "align";
-  int rounds = 3, work_size = 128, threads = 2;
-  double normal_threshold = 20.0, reflection_threshold = 10.0;
-  uint64_t seed = 1;
+  int work_size = 128;
   bool force = false, no_rm = false, no_depth = false;
 };
 
 void RunEstimate(const EstimateArgs& a) {
-  EstimateOptions o;
-  o.single_view.model = a.model_sfs;
-  o.matcher.normal_model = a.model_normal;
+  EstimateOptions o = MakeEstimateOptions(a.common);
   o.matcher.rm_matcher = a.rm_matcher;
   o.single_view.work_size = o.matcher.work_size = a.work_size;
-  o.rounds = a.rounds;
   o.use_rm = !a.no_rm;
-  o.threads = a.threads;
-  o.solver.step1.ransac.seed = a.seed;
-  o.solver.step1.normal_threshold_deg = a.normal_threshold;
-  o.solver.step2.reflection_threshold_deg = a.reflection_threshold;
   const std::string bad = o.Check();
   if (!bad.empty()) throw CommandError("invalid option: " + bad);
-  for (const std::string& m : {a.model_sfs, a.model_normal}) {
-    if (!std::filesystem::exists(m)) throw CommandError(m + ": model file not found");
-  }
   const Image image1 = ReadImageLinear(a.image1), mask1 = ReadMask(a.mask1);
   const Image image2 = ReadImageLinear(a.image2), mask2 = ReadMask(a.mask2);
   // Everything checkable is checked before the output directory is touched.
@@ -57,7 +45,7 @@ void RunEstimate(const EstimateArgs& a) {
   }
   PrepareOutputDir(a.out, a.force);
   std::fprintf(stderr, "estimate: view 1 %dx%d, view 2 %dx%d, working size %d, %d joint round(s)%s\n", image1.width, image1.height,
-               image2.width, image2.height, a.work_size, a.rounds, a.no_rm ? ", w/o RM" : "");
+               image2.width, image2.height, a.work_size, a.common.rounds, a.no_rm ? ", w/o RM" : "");
   EstimateResult r;
   try {
     r = EstimatePose(image1, mask1, image2, mask2, o, [](const std::string& s) { std::fprintf(stderr, "[estimate] %s\n", s.c_str()); });
@@ -91,17 +79,11 @@ void RegisterEstimateCommand(CLI::App& app) {
   sub->add_option("--image2", a->image2, "view-2 image")->required();
   sub->add_option("--mask2", a->mask2, "view-2 object mask")->required();
   sub->add_option("--out", a->out, "output directory (must be empty unless --force)")->required();
-  sub->add_option("--rounds", a->rounds, "joint refinement rounds (0 = none)")->capture_default_str();
+  AddEstimateCliOptions(sub, &a->common);
   sub->add_flag("--no-rm", a->no_rm, "ablation: no reflection correspondences, N1 = R21 N2 ignoring the GBR");
   sub->add_option("--rm-matcher", a->rm_matcher, "reflection matches: align, sift or none")
       ->check(CLI::IsMember({"align", "sift", "none"}))->capture_default_str();
-  sub->add_option("--model-sfs", a->model_sfs, "single-view model")->capture_default_str();
-  sub->add_option("--model-normal", a->model_normal, "normal-map feature extractor")->capture_default_str();
   sub->add_option("--work-size", a->work_size, "working resolution [px]")->capture_default_str();
-  sub->add_option("--threads", a->threads, "torch threads")->capture_default_str();
-  sub->add_option("--seed", a->seed, "RANSAC seed")->capture_default_str();
-  sub->add_option("--normal-threshold", a->normal_threshold, "solver T_N: 3D inlier threshold [deg]")->check(CLI::PositiveNumber)->capture_default_str();
-  sub->add_option("--reflection-threshold", a->reflection_threshold, "solver T_R: reflection inlier threshold [deg]")->check(CLI::PositiveNumber)->capture_default_str();
   sub->add_flag("--no-depth", a->no_depth, "skip the depth-grid fits (no depth maps, shape.ply or cameras.png)");
   sub->add_flag("--force", a->force, "write into a non-empty output directory");
   sub->callback([a]() { RunEstimate(*a); });

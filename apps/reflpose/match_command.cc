@@ -24,7 +24,7 @@ struct MatchArgs {
   std::string model_rmap = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_rmap_gbr/model.pt";
   std::string rm_matcher = "align";
   int work_size = 128, threads = 2;
-  bool force = false, no_rmap = false;
+  bool force = false, no_rmap = false, guided = false;
 };
 
 ViewInput ReadView(const std::string& image, const std::string& mask, const std::string& normal) {
@@ -46,6 +46,7 @@ void RunMatch(const MatchArgs& a) {
   o.rmap_model = a.model_rmap;
   o.rm_matcher = a.no_rmap ? "none" : a.rm_matcher;
   o.threads = a.threads;
+  o.guided = a.guided;
   MatchResult r;
   try {
     r = MatchViews(v1, v2, o);
@@ -61,12 +62,12 @@ void RunMatch(const MatchArgs& a) {
               r.corrs.pixel_normal.size(), r.corrs.reflection.size());
   if (!r.note.empty()) std::printf("note: %s\n", r.note.c_str());
   if (!a.viz.empty()) {
-    // Colour by the consensus of step 1 of the solver (pixel + 3D inliers).
     // Colour by the solver's consensus: pixel + 3D inliers of the final model (step 1 when
-    // eta is not resolved), reflection inliers of step 2.
+    // eta is not resolved), reflection inliers of step 2. The matcher's step 1 (same default
+    // solver options) is reused when it ran.
     std::vector<char> inl, rinl;
     if (r.corrs.pixel_normal.size() >= 4) {
-      const SolverReport s = SolveRelativePose(r.corrs, SolverOptions{});
+      const SolverReport s = r.step1.ok ? SolveFromStep1(r.corrs, r.step1, o.align_solver) : SolveRelativePose(r.corrs, o.align_solver);
       if (s.step1_ok) inl = s.pixel_normal_inliers;
       if (s.eta_resolved) rinl = s.reflection_inliers;
     }
@@ -96,6 +97,7 @@ void RegisterMatchCommand(CLI::App& app) {
       ->check(CLI::IsMember({"align", "sift", "learned"}))->capture_default_str();
   sub->add_option("--model-rmap", a->model_rmap, "RM feature extractor (--rm-matcher learned)")->capture_default_str();
   sub->add_flag("--no-rmap", a->no_rmap, "no reflection correspondences (eta stays unresolved)");
+  sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model");
   sub->add_option("--work-size", a->work_size, "working resolution")->capture_default_str();
   sub->add_option("--threads", a->threads, "torch threads")->capture_default_str();
   sub->add_flag("--force", a->force, "overwrite outputs");

@@ -26,7 +26,7 @@ void NormalizeRows(FeatureMatrix* F) {
 
 std::vector<DenseMatch> MatchDense(const FeatureMatrix& F1, const FeatureMatrix& P1,
                                    const FeatureMatrix& F2, const FeatureMatrix& P2,
-                                   const DenseMatchOptions& o) {
+                                   const DenseMatchOptions& o, const SimilarityGate& gate) {
   const std::string bad = o.Check();
   if (!bad.empty()) throw std::invalid_argument("invalid match options: " + bad);
   if (F1.cols() != F2.cols()) throw std::invalid_argument("descriptor dimensions differ");
@@ -50,11 +50,12 @@ std::vector<DenseMatch> MatchDense(const FeatureMatrix& F1, const FeatureMatrix&
   for (Eigen::Index b0 = 0; b0 < n1; b0 += o.block_rows) {
     const Eigen::Index nb = std::min<Eigen::Index>(o.block_rows, n1 - b0);
     S.noalias() = F1.middleRows(b0, nb) * F2t;  // nb x n2 cosine similarities
+    if (gate) gate(b0, &S);
     // Column maxima for the mutual check (serial: cheap next to the product).
     for (Eigen::Index r = 0; r < nb; ++r) {
       const float* row = S.row(r).data();
       for (Eigen::Index j = 0; j < n2; ++j) {
-        if (row[j] > col_best[j]) {
+        if (row[j] > col_best[j] && row[j] > -1.0f) {
           col_best[j] = row[j];
           col_arg[j] = static_cast<int>(b0 + r);
         }
@@ -68,7 +69,7 @@ std::vector<DenseMatch> MatchDense(const FeatureMatrix& F1, const FeatureMatrix&
       const Eigen::Index i = b0 + r;
       best_j[i] = static_cast<int>(jb);
       best_s[i] = sb;
-      if (!(sb > o.min_similarity)) continue;
+      if (!(sb > o.min_similarity) || sb <= -1.0f) continue;
       bool ok = true;
       if (o.filter == MatchFilter::kCandidateSpread) {
         const float thr = static_cast<float>(o.spread_fraction * sb);

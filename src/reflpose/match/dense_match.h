@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -37,12 +38,18 @@ struct DenseMatch {
   float similarity = 0.0f;  // cosine similarity
 };
 
+// Optional gate on a block of similarities: called with the block's first view-1 row and the
+// nb x N2 block S; entries it sets to kGatedOut (or any value <= -1) can neither be a best
+// match, a spread candidate nor a column best (guided matching, pipeline/matcher.h).
+using SimilarityGate = std::function<void(Eigen::Index row0, FeatureMatrix* S)>;
+constexpr float kGatedOut = -2.0f;
+
 // F1: N1 x D, F2: N2 x D (rows L2-normalised; not checked). P1: N1 x K, P2: N2 x K
 // positions (pixels or unit directions) used by the filters. Throws std::invalid_argument
 // on mismatched shapes or invalid options. Returns matches ordered by i.
 std::vector<DenseMatch> MatchDense(const FeatureMatrix& F1, const FeatureMatrix& P1,
                                    const FeatureMatrix& F2, const FeatureMatrix& P2,
-                                   const DenseMatchOptions& options);
+                                   const DenseMatchOptions& options, const SimilarityGate& gate = {});
 
 // Normalises each row to unit length in place (zero rows stay zero).
 void NormalizeRows(FeatureMatrix* F);

@@ -51,15 +51,29 @@ TEST(DenseMatch, RecoversASyntheticPermutation) {
   }
 }
 
+struct TwoViews {
+  FeatureMatrix F1, P1, F2, P2;
+};
+
+// View 2 = view 1 plus a far-apart copy of descriptor 0 (column 100, at (40, 40)).
+TwoViews AmbiguousViews() {
+  TwoViews v;
+  v.F1 = RandomFeatures(100, 16, 3);
+  v.P1 = GridPositions(100);
+  v.F2.resize(101, 16);
+  v.P2.resize(101, 2);
+  v.F2.topRows(100) = v.F1;
+  v.P2.topRows(100) = v.P1;
+  v.F2.row(100) = v.F1.row(0);
+  v.P2.row(100) << 40.0f, 40.0f;
+  return v;
+}
+
 TEST(DenseMatch, AmbiguousRowsAreRejected) {
   // View 2 holds two far-apart copies of descriptor 0: the spread filter and the ratio
   // test must both drop row 0; other rows match.
-  const FeatureMatrix F1 = RandomFeatures(100, 16, 3), P1 = GridPositions(100);
-  FeatureMatrix F2(101, 16), P2(101, 2);
-  F2.topRows(100) = F1;
-  P2.topRows(100) = P1;
-  F2.row(100) = F1.row(0);
-  P2.row(100) << 40.0f, 40.0f;
+  const TwoViews v = AmbiguousViews();
+  const FeatureMatrix &F1 = v.F1, &P1 = v.P1, &F2 = v.F2, &P2 = v.P2;
   for (MatchFilter f : {MatchFilter::kCandidateSpread, MatchFilter::kRatio}) {
     DenseMatchOptions o;
     o.filter = f;
@@ -68,6 +82,41 @@ TEST(DenseMatch, AmbiguousRowsAreRejected) {
     EXPECT_EQ(m.size(), 99u);
     for (const auto& x : m) EXPECT_NE(x.i, 0);
   }
+}
+
+TEST(DenseMatch, GateResolvesAmbiguityAndForbidsPairs) {
+  // The ambiguous row 0 of the test above: a gate that forbids the far copy (column 100)
+  // makes row 0 match its true partner; a gate that forbids the true partners of rows 0-9
+  // can never pair them and leaves the other 90 rows' matches as they were.
+  const TwoViews v = AmbiguousViews();
+  const FeatureMatrix &F1 = v.F1, &P1 = v.P1, &F2 = v.F2, &P2 = v.P2;
+  DenseMatchOptions o;
+  o.block_rows = 7;  // several blocks: the gate sees each block's first row
+  int calls = 0;
+  const auto m = MatchDense(F1, P1, F2, P2, o, [&](Eigen::Index row0, FeatureMatrix* S) {
+    ++calls;
+    EXPECT_EQ(row0 % 7, 0);
+    S->col(100).setConstant(kGatedOut);
+  });
+  EXPECT_EQ(calls, 15);
+  ASSERT_EQ(m.size(), 100u);
+  for (const auto& x : m) EXPECT_EQ(x.j, x.i);
+  const auto g = MatchDense(F1, P1, F2, P2, o, [](Eigen::Index row0, FeatureMatrix* S) {
+    for (Eigen::Index r = 0; r < S->rows(); ++r) {
+      if (row0 + r < 10) (*S)(r, row0 + r) = kGatedOut;
+    }
+    S->col(100).setConstant(kGatedOut);
+  });
+  int kept_free = 0;
+  for (const auto& x : g) {
+    if (x.i < 10) {
+      EXPECT_NE(x.j, x.i) << "a gated pair was matched";
+    } else {
+      EXPECT_EQ(x.j, x.i);
+      ++kept_free;
+    }
+  }
+  EXPECT_EQ(kept_free, 90);
 }
 
 TEST(DenseMatch, MutualCheckDropsOneSidedMatches) {

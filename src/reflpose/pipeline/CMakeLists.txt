@@ -6,3 +6,7 @@ reflpose_module(pipeline
 reflpose_test(pipeline_test
   SOURCES matcher_test.cc rm_training_test.cc rm_align_test.cc single_view_test.cc estimate_test.cc
   DEPS reflpose_pipeline)
+if(TARGET pipeline_test)
+  # Tests that need a trained model read the committed one (models/ is part of the checkout).
+  target_compile_definitions(pipeline_test PRIVATE REFLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()

@@ -39,6 +39,8 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
   std::sort(dirs.begin(), dirs.end());
   if (o.max_pairs > 0 && static_cast<int>(dirs.size()) > o.max_pairs) dirs.resize(o.max_pairs);
   if (dirs.empty()) throw std::runtime_error(dir + ": no pair directory with gt.json and view1.exr");
+  MatchPipelineOptions matcher = o.matcher;
+  matcher.align_solver = o.solver;
   std::vector<MatchBenchPair> out;
   for (size_t i = 0; i < dirs.size(); ++i) {
     const fs::path& d = dirs[i];
@@ -57,11 +59,12 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     DistortNormalImage(&v1.normals, v1.mask, g1, 0.0, o.noise_deg, rng);
     const Gbr g2 = o.distort ? RandomGbr(rng) : Gbr{};
     DistortNormalImage(&v2.normals, v2.mask, g2, 0.0, o.noise_deg, rng);
-    const MatchResult r = MatchViews(v1, v2, o.matcher);
+    const MatchResult r = MatchViews(v1, v2, matcher);
     MatchBenchPair p;
     p.name = d.filename().string();
     p.time_s = r.time_features_s + r.time_match_s;
     p.matches = static_cast<int>(r.corrs.pixel_normal.size());
+    p.match_note = r.note;
     if (has_dense) {
       p.correct = 0;
       for (const PixelNormalCorr& c : r.corrs.pixel_normal) {
@@ -83,7 +86,8 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     }
     p.rm_precision = p.rm_matches ? static_cast<double>(p.rm_correct) / p.rm_matches : 0.0;
     if (o.solve) {
-      const SolverReport s = SolveRelativePose(r.corrs, o.solver);
+      // The matcher ran step 1 with o.solver (matcher.align_solver below): not repeated.
+      const SolverReport s = r.step1.ok ? SolveFromStep1(r.corrs, r.step1, o.solver) : SolveRelativePose(r.corrs, o.solver);
       p.solved = s.eta_resolved;
       p.solver_message = s.message;
       p.time_solve_s = s.time_total_s;

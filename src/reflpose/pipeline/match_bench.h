@@ -37,6 +37,7 @@ struct MatchBenchPair {
   bool solved = false;    // solve: eta resolved
   double rotation_error_deg = -1.0;  // solve: geodesic error of R21 (-1 when not solved)
   std::string solver_message;
+  std::string match_note;  // the matcher's note (guided re-matching, RM alignment)
   double time_solve_s = 0.0;
 };
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <stdexcept>
 
 #include "reflpose/core/rm_layout.h"
@@ -34,6 +35,78 @@ void Bilinear(const Image& im, double x, double y, float* out) {
       for (int c = 0; c < im.channels; ++c) out[c] += static_cast<float>(w * im.at(xx, yy, c));
     }
   }
+}
+
+
+// Normal at a crop position (pixel centres at +0.5).
+Vec3 NormalAt(const Image& n, const Vec2& p) {
+  const int x = static_cast<int>(p.x()), y = static_cast<int>(p.y());
+  return Vec3(n.at(x, y, 0), n.at(x, y, 1), n.at(x, y, 2));
+}
+
+// Rows with unit normals in double precision, as SolveRelativePose makes them.
+Correspondences UnitRows(const Correspondences& c) {
+  Correspondences unit = c;
+  for (PixelNormalCorr& r : unit.pixel_normal) {
+    r.n1.normalize();
+    r.n2.normalize();
+  }
+  return unit;
+}
+
+// Gate of guided matching: (i, j) is allowed when the step-1 model accepts the pair as an
+// inlier (ScoreStep1's hard-inlier test: pixel residual < tp, both warped-normal angles < tn,
+// both warped normals facing their camera). Matrix products per block, no per-pair solve.
+SimilarityGate Step1Gate(const Step1Model& m, const FeatureMatrix& P1, const Crop& crop1, const Image& n1,
+                         const FeatureMatrix& P2, const Crop& crop2, const Image& n2, double tp, double tn) {
+  const Mat3 G12 = m.G21.inverse();
+  const Vec2 e1(std::cos(m.angles.phi), std::sin(m.angles.phi)), e2(std::cos(m.angles.theta), std::sin(m.angles.theta));
+  // View 1: unit n1, unit G12 n1, facing, a_i = uv1 . e1. View 2: unit n2, unit G21 n2, facing, b_j = uv2 . e2 + offset.
+  auto prepare = [](const FeatureMatrix& P, const Crop& crop, const Image& n, const Mat3& G, const Vec2& e, double off,
+                    FeatureMatrix* N, FeatureMatrix* W, std::vector<float>* proj, std::vector<char>* facing) {
+    const Eigen::Index k = P.rows();
+    N->resize(k, 3);
+    W->resize(k, 3);
+    proj->resize(k);
+    facing->resize(k);
+    for (Eigen::Index i = 0; i < k; ++i) {
+      const Vec2 p(P(i, 0), P(i, 1));
+      const Vec3 v = NormalAt(n, p).normalized();
+      const Vec3 w = G * v;
+      N->row(i) = v.cast<float>().transpose();
+      W->row(i) = w.normalized().cast<float>().transpose();
+      (*proj)[i] = static_cast<float>(crop.ToInput(p).dot(e) + off);
+      (*facing)[i] = w.z() < 0.0;
+    }
+  };
+  auto N1 = std::make_shared<FeatureMatrix>(), W1 = std::make_shared<FeatureMatrix>();
+  auto N2t = std::make_shared<FeatureMatrix>(), W2t = std::make_shared<FeatureMatrix>();
+  auto a = std::make_shared<std::vector<float>>(), b = std::make_shared<std::vector<float>>();
+  auto f1 = std::make_shared<std::vector<char>>(), f2 = std::make_shared<std::vector<char>>();
+  FeatureMatrix N2, W2;
+  prepare(P1, crop1, n1, G12, e1, 0.0, N1.get(), W1.get(), a.get(), f1.get());
+  prepare(P2, crop2, n2, m.G21, e2, m.offset, &N2, &W2, b.get(), f2.get());
+  *N2t = N2.transpose();
+  *W2t = W2.transpose();
+  const float cos_tn = static_cast<float>(std::cos(tn)), tpf = static_cast<float>(tp);
+  return [=](Eigen::Index row0, FeatureMatrix* S) {
+    const Eigen::Index nb = S->rows(), n = S->cols();
+    const FeatureMatrix C12 = N1->middleRows(row0, nb) * *W2t;  // n1 . Norm(G21 n2)
+    const FeatureMatrix C21 = W1->middleRows(row0, nb) * *N2t;  // Norm(G12 n1) . n2
+#pragma omp parallel for schedule(static)
+    for (Eigen::Index r = 0; r < nb; ++r) {
+      float* row = S->row(r).data();
+      const Eigen::Index i = row0 + r;
+      if (!(*f1)[i]) {
+        std::fill(row, row + n, kGatedOut);
+        continue;
+      }
+      const float ai = (*a)[i];
+      for (Eigen::Index j = 0; j < n; ++j) {
+        if (!(*f2)[j] || std::abs(ai - (*b)[j]) >= tpf || C12(r, j) <= cos_tn || C21(r, j) <= cos_tn) row[j] = kGatedOut;
+      }
+    }
+  };
 }
 
 }  // namespace
@@ -171,111 +244,154 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   r.time_features_s = Since(t);
 
   t = std::chrono::steady_clock::now();
-  const std::vector<DenseMatch> m = MatchDense(F1, P1, F2, P2, o.normal_match);
-  for (const DenseMatch& d : m) {
-    const Vec2 a(P1(d.i, 0), P1(d.i, 1)), b(P2(d.j, 0), P2(d.j, 1));
-    const int ax = static_cast<int>(a.x()), ay = static_cast<int>(a.y());
-    const int bx = static_cast<int>(b.x()), by = static_cast<int>(b.y());
-    PixelNormalCorr c;
-    c.uv1 = r.crop1.ToInput(a);
-    c.uv2 = r.crop2.ToInput(b);
-    c.n1 = Vec3(c1.normals.at(ax, ay, 0), c1.normals.at(ax, ay, 1), c1.normals.at(ax, ay, 2));
-    c.n2 = Vec3(c2.normals.at(bx, by, 0), c2.normals.at(bx, by, 1), c2.normals.at(bx, by, 2));
-    r.corrs.pixel_normal.push_back(c);
-    r.px1.push_back(a);
-    r.px2.push_back(b);
-  }
-  r.time_match_s = Since(t);
-  if (o.rm_matcher == "none") {
-    r.note = "reflection matching off: no reflection correspondences (eta will not be resolved)";
-    return r;
-  }
-  t = std::chrono::steady_clock::now();
-  const RmGrid rm1 = r.rm1.layout == RmLayout::kReflection ? r.rm1 : ConvertLayout(r.rm1, RmLayout::kReflection, r.rm1.size());
-  const RmGrid rm2 = r.rm2.layout == RmLayout::kReflection ? r.rm2 : ConvertLayout(r.rm2, RmLayout::kReflection, r.rm2.size());
-  const int s = rm1.size();
-  auto normal_at = [s](const Vec2& px) {  // texel coordinates (centres at +0.5) -> distorted normal
-    return NormalOfDisk(Vec2(2.0 * px.x() / s - 1.0, 2.0 * px.y() / s - 1.0), RmLayout::kReflection);
+  auto rows_of = [&](const std::vector<DenseMatch>& m, MatchResult* out) {
+    out->corrs.pixel_normal.clear();
+    out->px1.clear();
+    out->px2.clear();
+    for (const DenseMatch& d : m) {
+      const Vec2 a(P1(d.i, 0), P1(d.i, 1)), b(P2(d.j, 0), P2(d.j, 1));
+      PixelNormalCorr c;
+      c.uv1 = out->crop1.ToInput(a);
+      c.uv2 = out->crop2.ToInput(b);
+      c.n1 = NormalAt(c1.normals, a);
+      c.n2 = NormalAt(c2.normals, b);
+      out->corrs.pixel_normal.push_back(c);
+      out->px1.push_back(a);
+      out->px2.push_back(b);
+    }
   };
-  if (o.rm_matcher == "align") {
-    // Step 1 of the solver on the pixel rows, then the eta sweep of the RMs' agreement.
+  rows_of(MatchDense(F1, P1, F2, P2, o.normal_match), &r);
+  r.unguided_rows = static_cast<int>(r.corrs.pixel_normal.size());
+  r.time_match_s = Since(t);
+  std::string guided_note;
+  if (o.guided || o.rm_matcher == "align") {
+    t = std::chrono::steady_clock::now();
     const std::string bad = o.align_solver.Check();
     if (!bad.empty()) throw std::invalid_argument("invalid solver options: " + bad);
-    Correspondences unit = r.corrs;  // unit in double precision, as SolveRelativePose makes them
-    for (PixelNormalCorr& c : unit.pixel_normal) {
-      c.n1.normalize();
-      c.n2.normalize();
-    }
-    r.step1 = RunStep1(unit, o.align_solver.step1);
-    const Step1Result& s1 = r.step1;
-    if (!s1.ok) {
-      r.note = "RM alignment needs step 1 of the solver, which failed: step 1 failed: " + s1.message;
-      r.time_match_s += Since(t);
-      return r;
-    }
-    const RmAlignResult a = AlignRmsOverEta(s1.model, rm1, rm2, o.rm_align);
-    if (!a.ok) {
-      r.note = a.plausible_etas == 0
-                   ? "RM alignment: no eta decomposes step 1's G21 into plausible GBRs (|mu|, |nu| <= " +
-                         std::to_string(o.rm_align.gbr_bounds.max_abs_mu_nu).substr(0, 4) + ", |log lambda| <= " +
-                         std::to_string(o.rm_align.gbr_bounds.max_abs_log_lambda).substr(0, 4) + ")"
-                   : "RM alignment: the RMs share too few observed texels at every plausible eta";
-    } else {
-      r.corrs.reflection = a.corrs;
-      r.rm_px1 = a.px1;
-      r.rm_px2 = a.px2;
-      char line[160];
-      std::snprintf(line, sizeof line, "RM alignment: eta %.1f deg, score %.3f (best more than 20 deg away %.3f), %d co-observed texels",
-                    RadToDeg(a.eta), a.correlation, a.second_best, a.overlap);
-      r.note = line;
-    }
-    r.time_match_s += Since(t);
-    return r;
-  }
-  if (o.rm_matcher == "sift") {
-    for (const RmKeyMatch& m : MatchRmSift(rm1, rm2, o.rm_sift)) {
-      r.corrs.reflection.push_back(ReflectionCorr{normal_at(m.p1), normal_at(m.p2)});
-      r.rm_px1.push_back(m.p1);
-      r.rm_px2.push_back(m.p2);
+    r.step1 = RunStep1(UnitRows(r.corrs), o.align_solver.step1);
+    if (o.guided && r.step1.ok) {
+      const double tp = o.guided_pixel_px > 0 ? o.guided_pixel_px : o.align_solver.step1.pixel_threshold_px;
+      const double tn = DegToRad(o.guided_normal_deg > 0 ? o.guided_normal_deg : o.align_solver.step1.normal_threshold_deg);
+      for (int round = 0; round < o.guided_rounds; ++round) {
+        const std::vector<DenseMatch> gm = MatchDense(
+            F1, P1, F2, P2, o.normal_match, Step1Gate(r.step1.model, P1, r.crop1, c1.normals, P2, r.crop2, c2.normals, tp, tn));
+        MatchResult g;
+        g.crop1 = r.crop1;
+        g.crop2 = r.crop2;
+        rows_of(gm, &g);
+        const Step1Model gate_model = r.step1.model;
+        Step1Result s1 = RunStep1(UnitRows(g.corrs), o.align_solver.step1);
+        if (!s1.ok) {
+          guided_note = "guided re-matching round " + std::to_string(round + 1) + " not used (step 1 failed on its " +
+                        std::to_string(gm.size()) + " rows: " + s1.message + ")";
+          break;
+        }
+        r.corrs.pixel_normal = std::move(g.corrs.pixel_normal);
+        r.px1 = std::move(g.px1);
+        r.px2 = std::move(g.px2);
+        r.step1 = std::move(s1);
+        r.guided = true;
+        r.guided_gate = gate_model;
+        guided_note = "guided re-matching: " + std::to_string(r.unguided_rows) + " -> " +
+                      std::to_string(r.corrs.pixel_normal.size()) + " normal-map rows";
+      }
+    } else if (o.guided) {
+      guided_note = "guided re-matching not used (step 1 failed on the first rows: " + r.step1.message + ")";
     }
     r.time_match_s += Since(t);
-    return r;
   }
-  if (o.rm_matcher != "learned") throw std::invalid_argument("unknown RM matcher '" + o.rm_matcher + "' (align, sift, learned, none)");
-  if (o.rmap_model.empty()) throw std::invalid_argument("the learned RM matcher needs an RM feature model");
-  auto rx = FeatureExtractor::Load(o.rmap_model, o.threads);
-  if (rx->input_channels() != kRmFeatureChannels) {
-    throw std::invalid_argument(o.rmap_model + ": not an RM feature model (" + std::to_string(rx->input_channels()) +
-                                " input channels, expected " + std::to_string(kRmFeatureChannels) + ")");
-  }
-  Image valid1, valid2;
-  const Image in1 = RmFeatureInput(rm1, o.rm_min_confidence, &valid1);
-  const Image in2 = RmFeatureInput(rm2, o.rm_min_confidence, &valid2);
-  FeatureMatrix T1, T2;
-  const FeatureMatrix G1 = rx->Extract(in1, valid1, &T1);
-  const FeatureMatrix G2 = rx->Extract(in2, valid2, &T2);
-  auto directions = [s](const FeatureMatrix& T) {
-    FeatureMatrix D(T.rows(), 3);
-    for (int k = 0; k < T.rows(); ++k) {
-      const Vec2 ab = DiskOfPixel(static_cast<int>(T(k, 1)), static_cast<int>(T(k, 0)), s);
-      D.row(k) = ReflectionFromDisk(ab.x(), ab.y()).cast<float>().transpose();
-    }
-    return D;
+  auto add_note = [&guided_note](MatchResult* res) {
+    if (guided_note.empty()) return;
+    res->note = res->note.empty() ? guided_note : guided_note + "; " + res->note;
   };
-  r.time_features_s += Since(t);
-  t = std::chrono::steady_clock::now();
-  if (G1.rows() == 0 || G2.rows() == 0) {
-    r.note = "an RM has no texel with confidence >= " + std::to_string(o.rm_min_confidence) + ": no reflection correspondences";
+  if (o.rm_matcher == "none") {
+    r.note = "reflection matching off: no reflection correspondences (eta will not be resolved)";
+    add_note(&r);
     return r;
   }
-  const std::vector<DenseMatch> rm = MatchDense(G1, directions(T1), G2, directions(T2), o.rm_match);
-  for (const DenseMatch& d : rm) {
-    const Vec2 a(T1(d.i, 0), T1(d.i, 1)), b(T2(d.j, 0), T2(d.j, 1));
-    r.corrs.reflection.push_back(ReflectionCorr{normal_at(a), normal_at(b)});
-    r.rm_px1.push_back(a);
-    r.rm_px2.push_back(b);
-  }
-  r.time_match_s += Since(t);
+  // Reflection rows (each branch returns early when it has none).
+  auto reflections = [&]() {
+    t = std::chrono::steady_clock::now();
+    const RmGrid rm1 = r.rm1.layout == RmLayout::kReflection ? r.rm1 : ConvertLayout(r.rm1, RmLayout::kReflection, r.rm1.size());
+    const RmGrid rm2 = r.rm2.layout == RmLayout::kReflection ? r.rm2 : ConvertLayout(r.rm2, RmLayout::kReflection, r.rm2.size());
+    const int s = rm1.size();
+    auto normal_at = [s](const Vec2& px) {  // texel coordinates (centres at +0.5) -> distorted normal
+      return NormalOfDisk(Vec2(2.0 * px.x() / s - 1.0, 2.0 * px.y() / s - 1.0), RmLayout::kReflection);
+    };
+    if (o.rm_matcher == "align") {
+      // The eta sweep of the RMs' agreement from step 1 on the pixel rows (above).
+      const Step1Result& s1 = r.step1;
+      if (!s1.ok) {
+        r.note = "RM alignment needs step 1 of the solver, which failed: step 1 failed: " + s1.message;
+        r.time_match_s += Since(t);
+        return;
+      }
+      const RmAlignResult a = AlignRmsOverEta(s1.model, rm1, rm2, o.rm_align);
+      if (!a.ok) {
+        r.note = a.plausible_etas == 0
+                     ? "RM alignment: no eta decomposes step 1's G21 into plausible GBRs (|mu|, |nu| <= " +
+                           std::to_string(o.rm_align.gbr_bounds.max_abs_mu_nu).substr(0, 4) + ", |log lambda| <= " +
+                           std::to_string(o.rm_align.gbr_bounds.max_abs_log_lambda).substr(0, 4) + ")"
+                     : "RM alignment: the RMs share too few observed texels at every plausible eta";
+      } else {
+        r.corrs.reflection = a.corrs;
+        r.rm_px1 = a.px1;
+        r.rm_px2 = a.px2;
+        char line[160];
+        std::snprintf(line, sizeof line, "RM alignment: eta %.1f deg, score %.3f (best more than 20 deg away %.3f), %d co-observed texels",
+                      RadToDeg(a.eta), a.correlation, a.second_best, a.overlap);
+        r.note = line;
+      }
+      r.time_match_s += Since(t);
+      return;
+    }
+    if (o.rm_matcher == "sift") {
+      for (const RmKeyMatch& m : MatchRmSift(rm1, rm2, o.rm_sift)) {
+        r.corrs.reflection.push_back(ReflectionCorr{normal_at(m.p1), normal_at(m.p2)});
+        r.rm_px1.push_back(m.p1);
+        r.rm_px2.push_back(m.p2);
+      }
+      r.time_match_s += Since(t);
+      return;
+    }
+    if (o.rm_matcher != "learned") throw std::invalid_argument("unknown RM matcher '" + o.rm_matcher + "' (align, sift, learned, none)");
+    if (o.rmap_model.empty()) throw std::invalid_argument("the learned RM matcher needs an RM feature model");
+    auto rx = FeatureExtractor::Load(o.rmap_model, o.threads);
+    if (rx->input_channels() != kRmFeatureChannels) {
+      throw std::invalid_argument(o.rmap_model + ": not an RM feature model (" + std::to_string(rx->input_channels()) +
+                                  " input channels, expected " + std::to_string(kRmFeatureChannels) + ")");
+    }
+    Image valid1, valid2;
+    const Image in1 = RmFeatureInput(rm1, o.rm_min_confidence, &valid1);
+    const Image in2 = RmFeatureInput(rm2, o.rm_min_confidence, &valid2);
+    FeatureMatrix T1, T2;
+    const FeatureMatrix G1 = rx->Extract(in1, valid1, &T1);
+    const FeatureMatrix G2 = rx->Extract(in2, valid2, &T2);
+    auto directions = [s](const FeatureMatrix& T) {
+      FeatureMatrix D(T.rows(), 3);
+      for (int k = 0; k < T.rows(); ++k) {
+        const Vec2 ab = DiskOfPixel(static_cast<int>(T(k, 1)), static_cast<int>(T(k, 0)), s);
+        D.row(k) = ReflectionFromDisk(ab.x(), ab.y()).cast<float>().transpose();
+      }
+      return D;
+    };
+    r.time_features_s += Since(t);
+    t = std::chrono::steady_clock::now();
+    if (G1.rows() == 0 || G2.rows() == 0) {
+      r.note = "an RM has no texel with confidence >= " + std::to_string(o.rm_min_confidence) + ": no reflection correspondences";
+      return;
+    }
+    const std::vector<DenseMatch> rm = MatchDense(G1, directions(T1), G2, directions(T2), o.rm_match);
+    for (const DenseMatch& d : rm) {
+      const Vec2 a(T1(d.i, 0), T1(d.i, 1)), b(T2(d.j, 0), T2(d.j, 1));
+      r.corrs.reflection.push_back(ReflectionCorr{normal_at(a), normal_at(b)});
+      r.rm_px1.push_back(a);
+      r.rm_px2.push_back(b);
+    }
+    r.time_match_s += Since(t);
+  };
+  reflections();
+  add_note(&r);
   return r;
 }
 

@@ -45,6 +45,17 @@ struct MatchPipelineOptions {
   SolverOptions align_solver;    // rm_matcher == "align": the solver whose step 1 the alignment starts from
   DenseMatchOptions normal_match;  // candidate spread 0.95 within 5 px, mutual 5 px (at 128)
   DenseMatchOptions rm_match;      // ratio 0.9 beyond chord 0.2, mutual within chord 0.447 (cos 0.9)
+  // Guided re-matching: after step 1 of align_solver on the first normal-map rows, every
+  // view-1 pixel is matched again among the view-2 pixels its step-1 model allows (pixel
+  // residual < T_I, both warped-normal angles < T_N, both warped normals facing), with the
+  // same filters; step 1 is then re-run on the guided rows. Falls back to the first rows
+  // (said in MatchResult::note) when step 1 fails on either set. Off by default: it raised
+  // the precision on ground-truth normals (41 -> 45-47%) but not the solve, and made the
+  // end-to-end estimate worse and slower (docs/matching.md, "Guided re-matching").
+  bool guided = false;
+  int guided_rounds = 1;          // re-matching rounds (each from the previous round's step 1)
+  double guided_pixel_px = 0.0;   // gate T_I [input px]; 0 = step 1's pixel threshold
+  double guided_normal_deg = 0.0; // gate T_N [deg]; 0 = step 1's normal threshold
   std::vector<double> normal_scales = {1.0};  // test-time scale averaging of normal features
   float rm_min_confidence = 0.3f;  // RM texels matched (confidence of the estimate)
   RmEstimateOptions rm;          // RM estimation (reflection layout, 128)
@@ -62,8 +73,11 @@ struct MatchResult {
   std::vector<Vec2> px1, px2;             // matched pixels in crop coordinates (per row)
   std::vector<Vec2> rm_px1, rm_px2;       // matched RM texels (x = column + 0.5, y = row + 0.5; per reflection row)
   std::string note;                       // e.g. why there are no reflection rows
-  Step1Result step1;                      // rm_matcher "align": step 1 on the pixel rows (align_solver), reusable by
-                                          // SolveFromStep1; ok = false with other matchers
+  int unguided_rows = 0;                  // normal-map rows before guided re-matching
+  bool guided = false;                    // the rows come from guided re-matching
+  Step1Model guided_gate;                 // guided: the step-1 model whose gate the final rows passed
+  Step1Result step1;                      // step 1 (align_solver) on the final pixel rows, reusable by
+                                          // SolveFromStep1; ok = false when neither "align" nor guided
   double time_crop_s = 0, time_rm_s = 0, time_features_s = 0, time_match_s = 0;  // [s]
 };
 

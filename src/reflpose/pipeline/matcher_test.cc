@@ -6,7 +6,9 @@
 
 #include <filesystem>
 
+#include "reflpose/core/rotation.h"
 #include "reflpose/nn/feature_net.h"
+#include "reflpose/solver/scores.h"
 
 namespace reflpose {
 namespace {
@@ -26,6 +28,25 @@ ViewInput Sphere(int w, int h, double cx, double cy, double r) {
       v.normals.at(x, y, 1) = b;
       v.normals.at(x, y, 2) = z;
       for (int c = 0; c < 3; ++c) v.image.at(x, y, c) = 0.5 + 0.3 * a - 0.2 * z;
+    }
+  }
+  return v;
+}
+
+// A sphere with two off-centre bumps (no rotational symmetry), depth d(a, b) and normals
+// Norm(dd/da, dd/db, -1) in the camera frame.
+ViewInput Blob(int w, int h, double cx, double cy, double r) {
+  auto depth = [](double a, double b) {
+    return -std::sqrt(std::max(0.0, 1 - a * a - b * b)) - 0.35 * std::exp(-((a - 0.35) * (a - 0.35) + (b + 0.25) * (b + 0.25)) / 0.04) -
+           0.25 * std::exp(-((a + 0.3) * (a + 0.3) + (b - 0.4) * (b - 0.4)) / 0.06);
+  };
+  ViewInput v = Sphere(w, h, cx, cy, r);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (!(v.mask.at(x, y) > 0.5f)) continue;
+      const double a = (x + 0.5 - cx) / r, b = (y + 0.5 - cy) / r, e = 1e-4;
+      const Vec3 n = Vec3((depth(a + e, b) - depth(a - e, b)) / (2 * e), (depth(a, b + e) - depth(a, b - e)) / (2 * e), -1.0).normalized();
+      for (int c = 0; c < 3; ++c) v.normals.at(x, y, c) = static_cast<float>(n(c));
     }
   }
   return v;
@@ -73,6 +94,42 @@ TEST_F(Matcher, RunsEndToEndOnIdenticalViews) {
   EXPECT_FALSE(r.note.empty());
   // Identical inputs: every match that survives is at the same place in both views.
   for (const auto& c : r.corrs.pixel_normal) EXPECT_LT((c.uv1 - c.uv2).norm(), 6.0);
+}
+
+TEST_F(Matcher, GuidedRowsPassTheStepOneGate) {
+  // Two views of a bumpy sphere, the second shifted (the committed normal-feature model): after guided re-matching every row is a hard
+  // inlier (ScoreStep1's test) of the step-1 model that gated it, and step 1 was re-run on
+  // the guided rows.
+  const ViewInput v1 = Blob(160, 160, 80, 80, 60), v2 = Blob(170, 160, 90, 78, 60);
+  MatchPipelineOptions o;
+  o.normal_model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";  // trained: a random net finds no match
+  o.threads = 1;
+  o.rm_matcher = "none";
+  o.guided = true;
+  const MatchResult r = MatchViews(v1, v2, o);
+  ASSERT_TRUE(r.guided) << r.note;
+  EXPECT_NE(r.note.find("guided re-matching"), std::string::npos);
+  ASSERT_FALSE(r.corrs.pixel_normal.empty());
+  EXPECT_TRUE(r.step1.ok);
+  EXPECT_EQ(r.step1.inliers.size(), r.corrs.pixel_normal.size());
+  const Mat3 G12 = r.guided_gate.G21.inverse();
+  const double tn = DegToRad(o.align_solver.step1.normal_threshold_deg);
+  for (const auto& c : r.corrs.pixel_normal) {
+    PixelNormalCorr u = c;
+    u.n1.normalize();
+    u.n2.normalize();
+    const PixelNormalError e = EvaluatePixelNormal(u, r.guided_gate, G12);
+    EXPECT_TRUE(e.facing);
+    EXPECT_LT(e.pixel_px, o.align_solver.step1.pixel_threshold_px + 1e-3);
+    EXPECT_LT(e.q12_rad, tn + 1e-4);
+    EXPECT_LT(e.q21_rad, tn + 1e-4);
+  }
+  // Off: the first rows are kept and no step 1 is run without the align matcher.
+  o.guided = false;
+  const MatchResult plain = MatchViews(v1, v2, o);
+  EXPECT_FALSE(plain.guided);
+  EXPECT_FALSE(plain.step1.ok);
+  EXPECT_EQ(static_cast<int>(plain.corrs.pixel_normal.size()), r.unguided_rows);
 }
 
 TEST_F(Matcher, BadInputs) {

@@ -1,0 +1,47 @@
+#include "estimate_args.h"
+
+#include <filesystem>
+
+#include "commands.h"
+
+#ifndef REFLPOSE_SOURCE_DIR
+#define REFLPOSE_SOURCE_DIR "."
+#endif
+
+namespace reflpose::cli {
+
+EstimateCliArgs::EstimateCliArgs()
+    : model_sfs(std::string(REFLPOSE_SOURCE_DIR) + "/models/sfs/model.pt"),
+      model_normal(std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt") {}
+
+void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a) {
+  sub->add_option("--rounds", a->rounds, "joint refinement rounds (0 = none)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  sub->add_option("--model-sfs", a->model_sfs, "single-view model")->capture_default_str();
+  sub->add_option("--model-normal", a->model_normal, "normal-map feature extractor")->capture_default_str();
+  sub->add_option("--threads", a->threads, "torch threads")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--seed", a->seed, "RANSAC seed")->capture_default_str();
+  sub->add_option("--normal-threshold", a->normal_threshold, "solver T_N: 3D inlier threshold [deg]")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--reflection-threshold", a->reflection_threshold, "solver T_R: reflection inlier threshold [deg]")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model (off by default, docs/matching.md)");
+}
+
+EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
+  EstimateOptions o;
+  o.single_view.model = a.model_sfs;
+  o.matcher.normal_model = a.model_normal;
+  o.matcher.guided = a.guided;
+  o.rounds = a.rounds;
+  o.threads = a.threads;
+  o.solver.step1.ransac.seed = a.seed;
+  o.solver.step1.normal_threshold_deg = a.normal_threshold;
+  o.solver.step2.reflection_threshold_deg = a.reflection_threshold;
+  const std::string bad = o.Check();
+  if (!bad.empty()) throw CommandError("invalid option: " + bad);
+  for (const std::string& m : {a.model_sfs, a.model_normal}) {
+    if (!std::filesystem::exists(m)) throw CommandError(m + ": model file not found");
+  }
+  return o;
+}
+
+}  // namespace reflpose::cli
