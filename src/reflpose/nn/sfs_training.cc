@@ -170,7 +170,7 @@ SfsTrainReport TrainSfsNet(const std::vector<SfsView>& train, const std::vector<
   for (const auto& v : val) va.push_back(ToTensors(v, true, no.rm_size));
 
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(o.learning_rate));
-  int step = checkpoint::Resume(o.checkpoint_dir, net, opt, log);
+  int step = checkpoint::Resume(o.checkpoint_dir, net, opt, log, o.learning_rate);
   auto save_checkpoint = [&]() {
     checkpoint::Save(o.checkpoint_dir, [&](const std::string& p) { SaveSfsNet(net, p); }, opt, step);
   };

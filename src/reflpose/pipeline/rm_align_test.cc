@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "reflpose/testing/mirror_sphere.h"
+
 #include <cmath>
 #include <random>
 
@@ -30,21 +32,9 @@ double Env(const Vec3& l) {
 }
 
 RmGrid SphereRm(const Mat3& R_view_from_world, const Gbr& g) {
-  const int s = 128;
-  Image n(s, s, 3), m(s, s, 1), img(s, s, 3);
-  for (int y = 0; y < s; ++y) {
-    for (int x = 0; x < s; ++x) {
-      const double a = (x + 0.5 - 0.5 * s) / (0.48 * s), b = (y + 0.5 - 0.5 * s) / (0.48 * s);
-      if (a * a + b * b > 0.999) continue;
-      const Vec3 nn(a, b, -std::sqrt(1 - a * a - b * b));
-      const double e = Env(R_view_from_world.transpose() * Reflect<double>(nn));
-      m.at(x, y) = 1;
-      for (int k = 0; k < 3; ++k) {
-        n.at(x, y, k) = static_cast<float>(nn(k));
-        img.at(x, y, k) = static_cast<float>(e * (1.0 + 0.2 * k));
-      }
-    }
-  }
+  testing::SphereView v = testing::MirrorSphereView(128, 0.48, R_view_from_world, Env, 0.2);
+  Image& n = v.normals;
+  const Image &m = v.mask, &img = v.image;
   std::mt19937_64 rng(1);
   DistortNormalImage(&n, m, g, 0.0, 0.0, rng);
   return EstimateRm(n, img, m, RmEstimateOptions{});

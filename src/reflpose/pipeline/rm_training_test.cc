@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include "reflpose/testing/mirror_sphere.h"
+
 #include <cmath>
 
 #include "reflpose/core/reflection.h"
@@ -18,22 +20,10 @@ namespace {
 double Env(const Vec3& l) { return 1.0 + 0.6 * l.x() + 0.3 * l.y() * l.y() - 0.4 * l.z() + 0.2 * l.x() * l.z(); }
 
 void MirrorSphere(const Mat3& R_view_from_world, int s, Image* n, Image* m, Image* img) {
-  *n = Image(s, s, 3);
-  *m = Image(s, s, 1);
-  *img = Image(s, s, 3);
-  for (int y = 0; y < s; ++y) {
-    for (int x = 0; x < s; ++x) {
-      const double a = (x + 0.5 - 0.5 * s) / (0.45 * s), b = (y + 0.5 - 0.5 * s) / (0.45 * s);
-      if (a * a + b * b > 0.999) continue;
-      const Vec3 nn(a, b, -std::sqrt(1 - a * a - b * b));
-      const double e = Env(R_view_from_world.transpose() * Reflect<double>(nn));
-      m->at(x, y) = 1;
-      for (int k = 0; k < 3; ++k) {
-        n->at(x, y, k) = static_cast<float>(nn(k));
-        img->at(x, y, k) = static_cast<float>(e * (1.0 + 0.1 * k));
-      }
-    }
-  }
+  testing::SphereView v = testing::MirrorSphereView(s, 0.45, R_view_from_world, Env, 0.1);
+  *n = std::move(v.normals);
+  *m = std::move(v.mask);
+  *img = std::move(v.image);
 }
 
 TEST(RmSampler, CorrespondencesJoinEqualRadiance) {
