@@ -17,15 +17,19 @@ run test_gbr_s095_solve --pairs "$TEST" --model "$M" --solve
 run test_gbr_s099_solve --pairs "$TEST" --model "$M" --spread-fraction 0.99 --solve
 run test_gbr_s095_scales --pairs "$TEST" --model "$M" --scales 0.8,1,1.25 --rm-matcher none
 run test_nodistort_s095 --pairs "$TEST" --model "$M" --no-distort --rm-matcher none
+# Guided re-matching under step 1's model (opt-in, pipeline/matcher.h): the step-1 gate, and a tighter one.
+run test_guided --pairs "$TEST" --model "$M" --solve --guided
+run test_guided_p2_n10 --pairs "$TEST" --model "$M" --solve --guided --guided-pixel 2 --guided-normal 10
+# SKIP_FIXED=1 skips the runs whose figures do not depend on the default model (the ablation
+# pair at step 2000 and the RM matchers' RM figures), e.g. after retraining feature_normal_gbr.
+if [ "${SKIP_FIXED:-0}" != 1 ]; then
 for s in 0.95 0.99; do
   run "ablation_aug_step2000_s$s" --pairs "$TEST" --model models/feature_normal_gbr/model_step2000.pt --spread-fraction $s --rm-matcher none
   run "ablation_noaug_step2000_s$s" --pairs "$TEST" --model models/feature_normal_nogbr/model.pt --spread-fraction $s --rm-matcher none
 done
-# Guided re-matching under step 1's model (opt-in, pipeline/matcher.h): the step-1 gate, and a tighter one.
-run test_guided --pairs "$TEST" --model "$M" --solve --guided
-run test_guided_p2_n10 --pairs "$TEST" --model "$M" --solve --guided --guided-pixel 2 --guided-normal 10
 run test_rm_learned --pairs "$TEST" --model "$M" --rm-matcher learned --model-rmap models/feature_rmap_gbr/model.pt
 run test_rm_sift --pairs "$TEST" --model "$M" --rm-matcher sift
+fi
 if [ -d "$DEV" ]; then
   run dev_gbr_s095_solve --pairs "$DEV" --model "$M" --solve
   run dev_gbr_s099_solve --pairs "$DEV" --model "$M" --spread-fraction 0.99 --solve

@@ -227,7 +227,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
 struct BenchShapeArgs {
   std::string pairs, model = std::string(REFLPOSE_SOURCE_DIR) + "/models/sfs/model.pt", out, viz;
   int max_pairs = 0, viz_count = 6, threads = 2, iterations = 0;
-  bool force = false, no_integrate = false, silhouette = false;
+  bool force = false, no_integrate = false, silhouette = false, flip_average = false;
 };
 
 void RunBenchShape(const BenchShapeArgs& a) {
@@ -241,6 +241,7 @@ void RunBenchShape(const BenchShapeArgs& a) {
   o.viz_count = a.viz_count;
   o.threads = a.threads;
   o.iterations = a.iterations;
+  o.flip_average = a.flip_average;
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<ShapeViewResult> res = RunShapeBench(a.pairs, o, [](int i, int n) {
     std::fprintf(stderr, "\rview %d/%d", i, n);
@@ -422,6 +423,7 @@ void RegisterBenchCommand(CLI::App& app) {
   ss->add_option("--model", sh->model, "single-view model (.pt)")->capture_default_str();
   ss->add_option("--max-pairs", sh->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
   ss->add_option("--iterations", sh->iterations, "RM / normal alternations (0 = the model's)")->capture_default_str();
+  ss->add_flag("--flip-average", sh->flip_average, "test-time averaging over the four image flips");
   ss->add_option("--threads", sh->threads, "torch threads")->capture_default_str();
   ss->add_option("--viz", sh->viz, "figure PNG of the first views (image, GT, predictions, RMs)");
   ss->add_option("--viz-count", sh->viz_count, "views in the figure")->capture_default_str();

@@ -43,11 +43,9 @@ inline Image TensorToImage(const torch::Tensor& t) {
 namespace reflpose::checkpoint {
 
 // Resumes net and optimiser from dir/state.json when present (creating dir otherwise);
-// returns the step reached (0 without a checkpoint). The optimiser's saved state carries its
-// learning rate; lr > 0 replaces it (the command line's --lr applies to a resumed run).
+// returns the step reached (0 without a checkpoint).
 template <typename Net>
-int Resume(const std::string& dir, Net& net, torch::optim::Optimizer& opt, const std::function<void(const std::string&)>& log,
-           double lr = 0.0) {
+int Resume(const std::string& dir, Net& net, torch::optim::Optimizer& opt, const std::function<void(const std::string&)>& log) {
   namespace fs = std::filesystem;
   if (dir.empty()) return 0;
   const fs::path ck(dir);
@@ -57,14 +55,7 @@ int Resume(const std::string& dir, Net& net, torch::optim::Optimizer& opt, const
   const int step = nlohmann::json::parse(in).at("step").get<int>();
   torch::load(net, (ck / "model.pt").string());
   torch::load(opt, (ck / "optim.pt").string());
-  std::string lr_note;
-  for (auto& g : opt.param_groups()) {
-    if (lr > 0.0 && g.options().get_lr() != lr) {
-      lr_note = " (learning rate " + std::to_string(g.options().get_lr()) + " -> " + std::to_string(lr) + ")";
-      g.options().set_lr(lr);
-    }
-  }
-  log("resumed from " + (ck / "state.json").string() + " at step " + std::to_string(step) + lr_note);
+  log("resumed from " + (ck / "state.json").string() + " at step " + std::to_string(step));
   return step;
 }
 

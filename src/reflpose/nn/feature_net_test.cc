@@ -120,15 +120,6 @@ TEST(FeatureTraining, RunsCheckpointsAndResumes) {
   EXPECT_EQ(rep.steps_done, 5);
   ASSERT_FALSE(lines.empty());
   EXPECT_NE(lines.front().find("resumed"), std::string::npos);
-  EXPECT_EQ(lines.front().find("learning rate"), std::string::npos) << "same rate: nothing to replace";
-  // A resumed run with another --lr uses it (the saved optimiser state carries the old one).
-  o.steps = 6;
-  o.learning_rate = 1e-4;
-  lines.clear();
-  rep = TrainFeatureNet({p}, {p}, o, out, [&](const std::string& l) { lines.push_back(l); });
-  EXPECT_EQ(rep.steps_done, 6);
-  ASSERT_FALSE(lines.empty());
-  EXPECT_NE(lines.front().find("learning rate 0.001000 -> 0.000100"), std::string::npos) << lines.front();
   EXPECT_GE(FeaturePrecisionAt3px(out, {p}, false, 1, 1), 0.0);
   std::filesystem::remove_all(dir);
 }

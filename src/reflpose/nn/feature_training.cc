@@ -272,7 +272,7 @@ FeatureTrainReport TrainLoop(int in_channels, const std::function<Sample(std::mt
   no.in_channels = in_channels;
   FeatureNet net(no);
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(o.learning_rate));
-  int step = checkpoint::Resume(o.checkpoint_dir, net, opt, log, o.learning_rate);
+  int step = checkpoint::Resume(o.checkpoint_dir, net, opt, log);
   const fs::path ck(o.checkpoint_dir);
   auto save_checkpoint = [&]() {
     checkpoint::Save(o.checkpoint_dir, [&](const std::string& p) { SaveFeatureNet(net, p); }, opt, step);

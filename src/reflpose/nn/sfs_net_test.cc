@@ -143,6 +143,60 @@ TEST(SfsTraining, DeterministicUnderASeedAndResumable) {
   fs::remove_all(ck);
 }
 
+// Horizontal mirror of a view: image and mask mirrored, normals mirrored with n_x negated.
+SfsView MirrorX(const SfsView& v) {
+  SfsView o = v;
+  const int s = v.image.width;
+  for (int y = 0; y < s; ++y)
+    for (int x = 0; x < s; ++x) {
+      for (int c = 0; c < 3; ++c) {
+        o.image.at(x, y, c) = v.image.at(s - 1 - x, y, c);
+        o.init_normals.at(x, y, c) = (c == 0 ? -1.0f : 1.0f) * v.init_normals.at(s - 1 - x, y, c);
+      }
+      o.mask.at(x, y) = v.mask.at(s - 1 - x, y);
+    }
+  return o;
+}
+
+// Largest difference between the normals predicted for v's mirror and the mirrored normals of v.
+double MirrorDefect(SfsEstimator* est, const SfsView& v) {
+  const SfsPrediction a = est->Run(v, 0), b = est->Run(MirrorX(v), 0);
+  const int s = v.image.width;
+  double worst = 0.0;
+  for (int y = 0; y < s; ++y)
+    for (int x = 0; x < s; ++x)
+      for (int c = 0; c < 3; ++c) {
+        const double m = (c == 0 ? -1.0 : 1.0) * a.normals.at(s - 1 - x, y, c);
+        worst = std::max(worst, std::abs(m - b.normals.at(x, y, c)));
+      }
+  return worst;
+}
+
+TEST(SfsTraining, FlipAveragingMakesTheEstimatorMirrorEquivariant) {
+  // Averaging over the four flips makes the prediction for a mirrored view the mirror of the
+  // prediction (up to float rounding); a random network alone is not equivariant.
+  const std::string m = TempPath("flip") + ".pt";
+  torch::manual_seed(7);
+  SfsNet net(SfsNetOptions{});
+  SaveSfsNet(net, m);
+  auto est = SfsEstimator::Load(m, 1);
+  const SfsView v = SphereView(32, 0.3);  // its image is not mirror-symmetric (the a term)
+  EXPECT_GT(MirrorDefect(est.get(), v), 1e-3);
+  est->SetFlipAveraging(true);
+  EXPECT_LT(MirrorDefect(est.get(), v), 1e-4);
+  const SfsPrediction p = est->Run(v, 0);
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x) {
+      const double len = std::sqrt(std::pow(p.normals.at(x, y, 0), 2) + std::pow(p.normals.at(x, y, 1), 2) +
+                                   std::pow(p.normals.at(x, y, 2), 2));
+      if (v.mask.at(x, y) > 0.5f) EXPECT_NEAR(len, 1.0, 1e-4);
+      else EXPECT_EQ(len, 0.0);
+    }
+  EXPECT_EQ(p.rm.width, est->rm_size());
+  fs::remove(m);
+  fs::remove(m + ".json");
+}
+
 TEST(SfsTraining, BadInputsThrow) {
   SfsTrainOptions o;
   o.steps = 1;

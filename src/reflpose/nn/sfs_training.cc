@@ -1,6 +1,7 @@
 #include "reflpose/nn/sfs_training.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -53,30 +54,31 @@ ViewTensors ToTensors(const SfsView& v, bool need_gt, int rm_size) {
   return t;
 }
 
+// Flips of a C x H x W map (columns for h, rows for vert).
+torch::Tensor FlipImage(const torch::Tensor& x, bool h, bool vert) {
+  torch::Tensor o = x;
+  if (h) o = o.flip({2});
+  if (vert) o = o.flip({1});
+  return o;
+}
+
+// Flips of a 3 x H x W normal map: mirrored, and n_x (h) / n_y (vert) negated.
+torch::Tensor FlipNormals(const torch::Tensor& n, bool h, bool vert) {
+  torch::Tensor s = torch::ones({3, 1, 1});
+  if (h) s[0] = -1.0;
+  if (vert) s[1] = -1.0;
+  return FlipImage(n, h, vert) * s;
+}
+
 // Flip augmentation: horizontal flips negate n_x and mirror the RM's columns (a -> -a),
 // vertical flips negate n_y and mirror its rows.
 ViewTensors Flip(const ViewTensors& v, bool h, bool vert) {
   ViewTensors o = v;
-  auto flip_n = [](torch::Tensor n, int64_t dim, int comp) {
-    n = n.flip({dim});
-    torch::Tensor s = torch::ones({3, 1, 1});
-    s[comp] = -1.0;
-    return n * s;
-  };
-  if (h) {
-    o.log_image = o.log_image.flip({2});
-    o.mask = o.mask.flip({2});
-    o.init = flip_n(o.init, 2, 0);
-    o.gt = flip_n(o.gt, 2, 0);
-    o.log_rm = o.log_rm.flip({2});
-  }
-  if (vert) {
-    o.log_image = o.log_image.flip({1});
-    o.mask = o.mask.flip({1});
-    o.init = flip_n(o.init, 1, 1);
-    o.gt = flip_n(o.gt, 1, 1);
-    o.log_rm = o.log_rm.flip({1});
-  }
+  o.log_image = FlipImage(o.log_image, h, vert);
+  o.mask = FlipImage(o.mask, h, vert);
+  o.init = FlipNormals(o.init, h, vert);
+  o.gt = FlipNormals(o.gt, h, vert);
+  o.log_rm = FlipImage(o.log_rm, h, vert);
   return o;
 }
 
@@ -170,7 +172,7 @@ SfsTrainReport TrainSfsNet(const std::vector<SfsView>& train, const std::vector<
   for (const auto& v : val) va.push_back(ToTensors(v, true, no.rm_size));
 
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(o.learning_rate));
-  int step = checkpoint::Resume(o.checkpoint_dir, net, opt, log, o.learning_rate);
+  int step = checkpoint::Resume(o.checkpoint_dir, net, opt, log);
   auto save_checkpoint = [&]() {
     checkpoint::Save(o.checkpoint_dir, [&](const std::string& p) { SaveSfsNet(net, p); }, opt, step);
   };
@@ -257,22 +259,44 @@ class TorchSfsEstimator : public SfsEstimator {
     const int rs = net_->options().rm_size;
     const ViewTensors t = ToTensors(view, false, rs);
     const int it = iterations > 0 ? iterations : net_->options().iterations;
-    SfsOutput out = net_->forward(t.log_image.unsqueeze(0), t.mask.unsqueeze(0), t.init.unsqueeze(0), it);
+    const torch::Tensor mask = t.mask.unsqueeze(0), log_image = t.log_image.unsqueeze(0);
+    std::vector<torch::Tensor> normals;  // per iteration, 1 x 3 x S x S
+    if (!flip_average_) {
+      normals = net_->forward(log_image, mask, t.init.unsqueeze(0), it).normals;
+    } else {
+      // Batch of the four flips; flip k's normals are flipped back (FlipInput is its own inverse).
+      const std::array<std::pair<bool, bool>, 4> flips = {{{false, false}, {true, false}, {false, true}, {true, true}}};
+      std::vector<torch::Tensor> im, ma, in;
+      for (const auto& f : flips) {
+        im.push_back(FlipImage(t.log_image, f.first, f.second));
+        ma.push_back(FlipImage(t.mask, f.first, f.second));
+        in.push_back(FlipNormals(t.init, f.first, f.second));
+      }
+      const SfsOutput out = net_->forward(torch::stack(im), torch::stack(ma), torch::stack(in), it);
+      for (const torch::Tensor& n : out.normals) {
+        torch::Tensor sum = torch::zeros_like(n[0]);
+        for (size_t k = 0; k < flips.size(); ++k) sum = sum + FlipNormals(n[k], flips[k].first, flips[k].second);
+        const torch::Tensor len = sum.norm(2, 0, true).clamp_min(1e-8);
+        normals.push_back(((sum / len) * t.mask).unsqueeze(0));
+      }
+    }
     SfsPrediction p;
-    for (const auto& n : out.normals) p.iteration_normals.push_back(TensorToImage(n[0]));
+    for (const auto& n : normals) p.iteration_normals.push_back(TensorToImage(n[0]));
     p.normals = p.iteration_normals.back();
     const double scale = SfsRadianceScale(view.image, view.mask);
     // The RM through the final normals (the last iteration's RM saw the previous ones).
-    const torch::Tensor rm = net_->EstimateRm(t.log_image.unsqueeze(0), t.mask.unsqueeze(0), out.normals.back());
+    const torch::Tensor rm = net_->EstimateRm(log_image, mask, normals.back());
     p.rm = TensorToImage(torch::expm1(rm[0]) * scale);
     return p;
   }
+  void SetFlipAveraging(bool on) override { flip_average_ = on; }
   int rm_size() const override { return net_->options().rm_size; }
   int default_iterations() const override { return net_->options().iterations; }
 
  private:
   SfsNet net_;
   int threads_;
+  bool flip_average_ = false;
 };
 
 }  // namespace

@@ -82,6 +82,10 @@ class SfsEstimator {
   // view.image, view.mask, view.init_normals are used. Throws std::invalid_argument on
   // sizes that differ or are not divisible by 8.
   virtual SfsPrediction Run(const SfsView& view, int iterations) = 0;
+  // Test-time flip averaging: Run evaluates the view and its horizontal, vertical and double
+  // flips in one batch (the flips of training), flips the normals back, averages and
+  // renormalises them; the RM is then estimated through the averaged normals. Off by default.
+  virtual void SetFlipAveraging(bool on) = 0;
   virtual int rm_size() const = 0;
   virtual int default_iterations() const = 0;
 };

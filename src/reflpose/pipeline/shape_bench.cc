@@ -36,7 +36,10 @@ std::vector<ShapeViewResult> RunShapeBench(const std::string& pairs_dir, const S
                                            const std::function<void(int, int)>& progress) {
   const bool net = !o.model.empty();
   std::unique_ptr<SfsEstimator> est;
-  if (net) est = SfsEstimator::Load(o.model, o.threads);
+  if (net) {
+    est = SfsEstimator::Load(o.model, o.threads);
+    est->SetFlipAveraging(o.flip_average);
+  }
   const int rm_size = net ? est->rm_size() : SfsDefaultRmSize();
   const std::vector<SfsDataView> views = LoadSfsViews(pairs_dir, o.max_pairs, o.work_size, rm_size, false);
   std::vector<ShapeViewResult> out;

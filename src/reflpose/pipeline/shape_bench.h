@@ -20,6 +20,7 @@ struct ShapeBenchOptions {
   int max_pairs = 0;       // 0 = all pairs
   int work_size = 128;     // crop side [px]
   int iterations = 0;      // alternations (0 = the model's)
+  bool flip_average = false;  // test-time flip averaging (SfsEstimator::SetFlipAveraging)
   bool integrate = true;   // also evaluate the depth-integrated normals
   DepthFitOptions depth;   // depth-grid fit
   std::string viz_path;    // figure (PNG) of the first viz_count views; empty = none

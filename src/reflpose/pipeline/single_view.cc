@@ -89,6 +89,7 @@ SingleViewResult EstimateSingleView(const Image& image, const Image& mask, const
   RmEstimateOptions ro;
   if (!o.model.empty()) {
     auto est = SfsEstimator::Load(o.model, o.threads);
+    est->SetFlipAveraging(o.flip_average);
     const SfsPrediction p = est->Run(r.input, o.iterations);
     r.net_normals = p.normals;
     ro.size = est->rm_size();

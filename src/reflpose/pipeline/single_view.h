@@ -20,6 +20,7 @@ struct SingleViewOptions {
   int work_size = 128;          // working resolution (divisible by 8)
   double margin = 0.05;         // crop margin around the mask's bounding box
   int iterations = 0;           // RM / normal alternations (0 = the model's default)
+  bool flip_average = false;    // test-time flip averaging of the networks (SfsEstimator::SetFlipAveraging)
   bool integrate = true;        // fit the depth grid (depth map, PLY)
   bool integrated_normals = false;  // output the depth surface's normals instead of the networks'
                                     // (the networks' measured better, docs/shape.md)
