@@ -10,6 +10,7 @@
 #include "reflpose/core/gbr.h"
 #include "reflpose/core/reflection.h"
 #include "reflpose/core/rotation.h"
+#include "reflpose/nn/feature_extractor.h"
 #include "reflpose/pipeline/rm_align.h"
 #include "reflpose/rmap/estimate.h"
 
@@ -197,6 +198,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
   mo.threads = o.threads;
   mo.align_solver = o.solver;
   if (!o.use_rm) mo.rm_matcher = "none";
+  mo.normal_extractor = FeatureExtractor::Load(mo.normal_model, o.threads);  // once for every round
 
   Gbr total1, total2;  // accumulated undistortion of the network normals
   Mat3 prev_R = Mat3::Identity();

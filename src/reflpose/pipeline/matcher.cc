@@ -236,7 +236,8 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   r.rm2 = std::move(rm2_in);
 
   auto t = std::chrono::steady_clock::now();
-  auto extractor = FeatureExtractor::Load(o.normal_model, o.threads);
+  const std::shared_ptr<FeatureExtractor> extractor =
+      o.normal_extractor ? o.normal_extractor : std::shared_ptr<FeatureExtractor>(FeatureExtractor::Load(o.normal_model, o.threads));
   extractor->SetScales(o.normal_scales);
   FeatureMatrix P1, P2;
   const FeatureMatrix F1 = extractor->Extract(c1.normals, c1.mask, &P1);

@@ -3,6 +3,7 @@
 // view's RM, extract learned per-pixel features, match densely.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,8 @@
 #include "reflpose/solver/step1.h"
 
 namespace reflpose {
+
+class FeatureExtractor;  // nn/feature_extractor.h
 
 struct ViewInput {
   Image image;    // linear RGB, any size
@@ -35,6 +38,9 @@ struct MatchPipelineOptions {
   int work_size = 128;           // working resolution (divisible by 8)
   double margin = 0.05;          // crop margin around the mask's bounding box (REFERENCE: 5%)
   std::string normal_model;      // normal-map feature extractor (.pt)
+  // The normal_model already loaded (e.g. once for the estimate's rounds): used instead of
+  // loading normal_model per call. Not for concurrent calls (SetScales changes it).
+  std::shared_ptr<FeatureExtractor> normal_extractor;
   std::string rmap_model;        // RM feature extractor (.pt); used when rm_matcher == "learned"
   // Reflection correspondences: "align" (step 1 on the pixel rows, then the eta at which the
   // two RMs agree best, pipeline/rm_align.h), "sift" (SIFT on the RMs), "learned" (RM
