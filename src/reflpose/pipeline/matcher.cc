@@ -37,7 +37,6 @@ void Bilinear(const Image& im, double x, double y, float* out) {
   }
 }
 
-
 // Normal at a crop position (pixel centres at +0.5).
 Vec3 NormalAt(const Image& n, const Vec2& p) {
   const int x = static_cast<int>(p.x()), y = static_cast<int>(p.y());
@@ -79,31 +78,29 @@ SimilarityGate Step1Gate(const Step1Model& m, const FeatureMatrix& P1, const Cro
       (*facing)[i] = w.z() < 0.0;
     }
   };
-  auto N1 = std::make_shared<FeatureMatrix>(), W1 = std::make_shared<FeatureMatrix>();
-  auto N2t = std::make_shared<FeatureMatrix>(), W2t = std::make_shared<FeatureMatrix>();
-  auto a = std::make_shared<std::vector<float>>(), b = std::make_shared<std::vector<float>>();
-  auto f1 = std::make_shared<std::vector<char>>(), f2 = std::make_shared<std::vector<char>>();
-  FeatureMatrix N2, W2;
-  prepare(P1, crop1, n1, G12, e1, 0.0, N1.get(), W1.get(), a.get(), f1.get());
-  prepare(P2, crop2, n2, m.G21, e2, m.offset, &N2, &W2, b.get(), f2.get());
-  *N2t = N2.transpose();
-  *W2t = W2.transpose();
+  FeatureMatrix N1, W1, N2, W2;
+  std::vector<float> a, b;
+  std::vector<char> f1, f2;
+  prepare(P1, crop1, n1, G12, e1, 0.0, &N1, &W1, &a, &f1);
+  prepare(P2, crop2, n2, m.G21, e2, m.offset, &N2, &W2, &b, &f2);
+  FeatureMatrix N2t = N2.transpose(), W2t = W2.transpose();
   const float cos_tn = static_cast<float>(std::cos(tn)), tpf = static_cast<float>(tp);
-  return [=](Eigen::Index row0, FeatureMatrix* S) {
+  return [N1 = std::move(N1), W1 = std::move(W1), N2t = std::move(N2t), W2t = std::move(W2t), a = std::move(a), b = std::move(b),
+          f1 = std::move(f1), f2 = std::move(f2), cos_tn, tpf](Eigen::Index row0, FeatureMatrix* S) {
     const Eigen::Index nb = S->rows(), n = S->cols();
-    const FeatureMatrix C12 = N1->middleRows(row0, nb) * *W2t;  // n1 . Norm(G21 n2)
-    const FeatureMatrix C21 = W1->middleRows(row0, nb) * *N2t;  // Norm(G12 n1) . n2
+    const FeatureMatrix C12 = N1.middleRows(row0, nb) * W2t;  // n1 . Norm(G21 n2)
+    const FeatureMatrix C21 = W1.middleRows(row0, nb) * N2t;  // Norm(G12 n1) . n2
 #pragma omp parallel for schedule(static)
     for (Eigen::Index r = 0; r < nb; ++r) {
       float* row = S->row(r).data();
       const Eigen::Index i = row0 + r;
-      if (!(*f1)[i]) {
+      if (!f1[i]) {
         std::fill(row, row + n, kGatedOut);
         continue;
       }
-      const float ai = (*a)[i];
+      const float ai = a[i];
       for (Eigen::Index j = 0; j < n; ++j) {
-        if (!(*f2)[j] || std::abs(ai - (*b)[j]) >= tpf || C12(r, j) <= cos_tn || C21(r, j) <= cos_tn) row[j] = kGatedOut;
+        if (!f2[j] || std::abs(ai - b[j]) >= tpf || C12(r, j) <= cos_tn || C21(r, j) <= cos_tn) row[j] = kGatedOut;
       }
     }
   };
