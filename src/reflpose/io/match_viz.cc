@@ -49,7 +49,7 @@ void WriteMatchesPng(const std::vector<MatchPanel>& panels, const std::string& p
     std::string t = std::to_string(n) + " matches";
     if (!p.inlier.empty()) t += ", " + std::to_string(nin) + " inliers (green; outliers red)";
     else t += " (no solver consensus: all drawn blue)";
-    if (n > 0 && step > 1) t += ", every " + std::to_string(step) + "th drawn";
+    if (n > 0 && step > 1) t += ", 1 in " + std::to_string(step) + " drawn";
     cv::putText(row, p.title, {4, 15}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
     cv::putText(row, t, {4, 33}, cv::FONT_HERSHEY_SIMPLEX, 0.4, {60, 60, 60}, 1, cv::LINE_AA);
     rows.push_back(row);
