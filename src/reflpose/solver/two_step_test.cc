@@ -128,12 +128,18 @@ TEST(TwoStep, TranslationObservablePartIsRecovered) {
   EXPECT_NEAR(r.translation.observable_direction.dot(s.R21.col(2)), 0.0, 1e-9);
 }
 
-TEST(NoRm, ExactWithoutGbrDistortion) {
+// Synthetic options without GBR distortion (G1 = G2 = I).
+SyntheticOptions Undistorted(int pixel_normal, int reflection) {
   SyntheticOptions o;
-  o.num_pixel_normal = 50;
-  o.num_reflection = 0;
+  o.num_pixel_normal = pixel_normal;
+  o.num_reflection = reflection;
   o.gbr_sigma = 0.0;
   o.log_lambda_sigma = 0.0;
+  return o;
+}
+
+TEST(NoRm, ExactWithoutGbrDistortion) {
+  const SyntheticOptions o = Undistorted(50, 0);
   const SyntheticSet s = GenerateSynthetic(o, 8);
   const NoRmResult r = SolveNoRm(s.corrs, Step1Options{});
   ASSERT_TRUE(r.ok);
@@ -143,11 +149,7 @@ TEST(NoRm, ExactWithoutGbrDistortion) {
 // Supplement E: a rotation estimated otherwise stands in for G21. With (phi, theta) right and
 // eta off by 8 deg, the reflection rows move eta back to the truth (undistorted set).
 TEST(TwoStep, RotationSeededStepTwoResolvesEta) {
-  SyntheticOptions o;
-  o.num_pixel_normal = 300;
-  o.num_reflection = 200;
-  o.gbr_sigma = 0.0;
-  o.log_lambda_sigma = 0.0;
+  const SyntheticOptions o = Undistorted(300, 200);
   const SyntheticSet s = GenerateSynthetic(o, 21);
   const Mat3 seed = EulerZXZToRotation(s.euler.phi, s.euler.eta + DegToRad(8.0), s.euler.theta);
   ASSERT_GT(RotationErrorDeg(seed, s.R21), 7.0);
