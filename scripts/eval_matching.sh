@@ -1,19 +1,24 @@
 #!/usr/bin/env bash
 # Issue-4 evaluation of the committed feature models (docs/matching.md): every figure in
 # that document comes from one run of this script. Needs a test split (reflpose dataset
-# --split test --seed 12) in $TEST (default data/test_v2) and, for the Blender pairs,
+# --split test --seed 13 --count 100) in $TEST (default data/test_s13; data/test_v2, seed 12, holds the
+# scenes of the validation split data/test and is used for choices) and, for the Blender pairs,
 # ../shared/pairs/dev. Writes docs/results/matching/*.json; existing files are replaced.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-TEST=${TEST:-data/test_v2}
+TEST=${TEST:-data/test_s13}
 DEV=${DEV:-../shared/pairs/dev}
 OUT=docs/results/matching
 N=${N:-50}
 mkdir -p "$OUT"
-B="build/reflpose bench match --threads 2 --force --max-pairs $N"
+BIN=${BIN:-build/reflpose}
+B="$BIN bench match --threads 2 --force --max-pairs $N"
 M=models/feature_normal_gbr/model.pt
 run() { local name=$1; shift; echo "== $name: $*"; $B "$@" --out "$OUT/$name.json" 2> "$OUT/$name.log" | tee "$OUT/$name.txt"; }
-run test_gbr_s095_solve --pairs "$TEST" --model "$M" --solve
+# Default matcher (RM alignment refined over all nine parameters), with per-pair diagnostics
+# of step 1 and the alignment against the truth; then the eta sweep alone (the earlier default).
+run test_gbr_s095_solve --pairs "$TEST" --model "$M" --solve --diagnose
+run test_gbr_s095_sweep_solve --pairs "$TEST" --model "$M" --solve --diagnose --no-refine-align
 run test_gbr_s099_solve --pairs "$TEST" --model "$M" --spread-fraction 0.99 --solve
 run test_gbr_s095_scales --pairs "$TEST" --model "$M" --scales 0.8,1,1.25 --rm-matcher none
 run test_nodistort_s095 --pairs "$TEST" --model "$M" --no-distort --rm-matcher none
@@ -31,7 +36,8 @@ run test_rm_learned --pairs "$TEST" --model "$M" --rm-matcher learned --model-rm
 run test_rm_sift --pairs "$TEST" --model "$M" --rm-matcher sift
 fi
 if [ -d "$DEV" ]; then
-  run dev_gbr_s095_solve --pairs "$DEV" --model "$M" --solve
+  run dev_gbr_s095_solve --pairs "$DEV" --model "$M" --solve --diagnose
+  run dev_gbr_s095_sweep_solve --pairs "$DEV" --model "$M" --solve --diagnose --no-refine-align
   run dev_gbr_s099_solve --pairs "$DEV" --model "$M" --spread-fraction 0.99 --solve
   run dev_guided --pairs "$DEV" --model "$M" --solve --guided
 fi

@@ -3,8 +3,9 @@
 #  1. ../shared/pairs/dev (Blender Cycles renders): every method of `reflpose bench pairs`
 #     in one run -> docs/results/pairs/dev/{pairs.json,table.txt}; the estimate outputs of
 #     the full method per pair in runs/pairs_dev/ (matches.png, cameras.png for the docs).
-#  2. Our test split ($TEST, default data/test_v2 = `reflpose dataset --split test --seed 12
-#     --res 128`, environments and meshes held out from training), first $TEST_PAIRS pairs:
+#  2. Our test split ($TEST, default data/test_s13 = `reflpose dataset --split test --seed 13
+#     --count 100 --res 128`, environments and meshes held out from training; seed 12's scenes
+#     are the validation split's), first $TEST_PAIRS pairs:
 #     every method -> docs/results/pairs/test/.
 #  3. The flatness study: the dev scenes re-rendered by our renderer (`reflpose render
 #     --from-blender`, assets from $ASSETS) with the mesh scaled along view 1's axis by
@@ -14,7 +15,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DEV=${DEV:-../shared/pairs/dev}
-TEST=${TEST:-data/test_v2}
+TEST=${TEST:-data/test_s13}
 TEST_PAIRS=${TEST_PAIRS:-40}
 ASSETS=${ASSETS:-../shared/assets}
 OUT=docs/results/pairs

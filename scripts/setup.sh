@@ -18,6 +18,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # registry-installed assets for the demo and tests (HDRIs, bunny)
   blender-data glmark2-data
+  # analysis script scripts/solver_upper_bound.py
+  python3-numpy
   # baseline of `reflpose bench pairs --method colmap` (run, not linked)
   colmap
 )

@@ -111,8 +111,9 @@ struct BenchMatchArgs {
   std::string pairs, model, model_rmap, out, rm_matcher = "align";
   int max_pairs = 0, threads = 2, guided_rounds = 1;
   uint64_t seed = 1;
-  bool no_distort = false, no_mutual = false, force = false, solve = false, guided = false;
-  double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0;
+  bool no_distort = false, no_mutual = false, force = false, solve = false, guided = false, diagnose = false, no_refine_align = false;
+  double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0, refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
+  std::vector<double> refine_etas = RmAlignOptions{}.refine_identity_etas_deg;
   std::vector<double> scales{1.0};
   std::string align_score = "absdiff";
 };
@@ -146,6 +147,10 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.max_pairs = a.max_pairs;
   o.seed = a.seed;
   o.solve = a.solve;
+  o.diagnose = a.diagnose;
+  o.matcher.rm_align.refine = !a.no_refine_align;
+  o.matcher.rm_align.refine_pixel_weight = a.refine_pixel_weight;
+  o.matcher.rm_align.refine_identity_etas_deg = a.refine_etas;
   const auto res = RunMatchBench(a.pairs, o, [](const MatchBenchPair& p, int i, int n) {
     std::fprintf(stderr, "[%d/%d] %s: %d pixel matches (precision %s), %d RM matches (precision %.3f), %.0f ms", i, n,
                  p.name.c_str(), p.matches, p.correct < 0 ? "n/a" : std::to_string(p.precision).substr(0, 5).c_str(),
@@ -179,6 +184,16 @@ void RunBenchMatch(const BenchMatchArgs& a) {
       row["rotation_error_deg"] = p.solved ? nlohmann::json(p.rotation_error_deg) : nlohmann::json(nullptr);
       row["solver_message"] = p.solver_message;
       row["time_solve_s"] = p.time_solve_s;
+    }
+    if (p.diag.valid) {
+      const MatchAlignDiagnostics& d = p.diag;
+      row["diagnostics"] = {{"gt_phi_deg", d.gt_phi_deg}, {"gt_eta_deg", d.gt_eta_deg}, {"gt_theta_deg", d.gt_theta_deg},
+                            {"step1_phi_deg", d.step1_phi_deg}, {"step1_theta_deg", d.step1_theta_deg},
+                            {"step1_angle_error_deg", d.step1_angle_error_deg}, {"step1_g21_rel_error", d.step1_g21_rel_error},
+                            {"chosen_eta_deg", d.chosen_eta_deg}, {"chosen_score", d.chosen_score},
+                            {"true_eta_plausible", d.true_eta_plausible}, {"true_eta_score", d.true_eta_score},
+                            {"true_transfer_score", d.true_transfer_score},
+                            {"refined_rotation_error_deg", d.refined_rotation_error_deg}};
     }
     j["pairs"].push_back(row);
   }
@@ -403,6 +418,10 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--scales", m->scales, "test-time scales of the normal features (comma-separated)")->delimiter(',');
   ms->add_option("--seed", m->seed, "distortion seed")->capture_default_str();
   ms->add_flag("--solve", m->solve, "also run the two-step solver and report rotation errors");
+  ms->add_flag("--no-refine-align", m->no_refine_align, "align matcher: the eta sweep alone, without refining all nine parameters (RM agreement + step 1's pixel + 3D score)");
+  ms->add_option("--refine-pixel-weight", m->refine_pixel_weight, "align refinement: weight of step 1's pixel + 3D score")->capture_default_str();
+  ms->add_option("--refine-etas", m->refine_etas, "align refinement: etas [deg] of the undistorted starts at step 1's (phi, theta)")->delimiter(',')->capture_default_str();
+  ms->add_flag("--diagnose", m->diagnose, "align matcher: per-pair step-1 angles and G21 against the truth and the sweep score at the chosen eta, the true eta and the true transfer (JSON \"diagnostics\")");
   ms->add_option("--max-pairs", m->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
   ms->add_option("--spread-fraction", m->spread_fraction, "candidate-spread filter fraction")->capture_default_str();
   ms->add_option("--noise", m->noise, "normal noise [deg]")->capture_default_str();

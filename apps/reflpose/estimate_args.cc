@@ -24,6 +24,8 @@ void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a) {
   sub->add_option("--reflection-threshold", a->reflection_threshold, "solver T_R: reflection inlier threshold [deg]")
       ->check(CLI::PositiveNumber)->capture_default_str();
   sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model (off by default, docs/matching.md)");
+  sub->add_flag("--no-refine-align", a->no_refine_align,
+                "RM alignment by the eta sweep alone, without refining all nine parameters (faster; docs/matching.md, \"Refined alignment\")");
 }
 
 EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
@@ -31,6 +33,7 @@ EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
   o.single_view.model = a.model_sfs;
   o.matcher.normal_model = a.model_normal;
   o.matcher.guided = a.guided;
+  o.matcher.rm_align.refine = !a.no_refine_align;
   o.rounds = a.rounds;
   o.threads = a.threads;
   o.solver.step1.ransac.seed = a.seed;

@@ -24,7 +24,7 @@ struct MatchArgs {
   std::string model_rmap = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_rmap_gbr/model.pt";
   std::string rm_matcher = "align";
   int work_size = 128, threads = 2;
-  bool force = false, no_rmap = false, guided = false;
+  bool force = false, no_rmap = false, guided = false, no_refine_align = false;
 };
 
 ViewInput ReadView(const std::string& image, const std::string& mask, const std::string& normal) {
@@ -47,6 +47,7 @@ void RunMatch(const MatchArgs& a) {
   o.rm_matcher = a.no_rmap ? "none" : a.rm_matcher;
   o.threads = a.threads;
   o.guided = a.guided;
+  o.rm_align.refine = !a.no_refine_align;
   MatchResult r;
   try {
     r = MatchViews(v1, v2, o);
@@ -98,6 +99,7 @@ void RegisterMatchCommand(CLI::App& app) {
   sub->add_option("--model-rmap", a->model_rmap, "RM feature extractor (--rm-matcher learned)")->capture_default_str();
   sub->add_flag("--no-rmap", a->no_rmap, "no reflection correspondences (eta stays unresolved)");
   sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model");
+  sub->add_flag("--no-refine-align", a->no_refine_align, "RM alignment by the eta sweep alone, without refining all nine parameters (faster)");
   sub->add_option("--work-size", a->work_size, "working resolution")->capture_default_str();
   sub->add_option("--threads", a->threads, "torch threads")->capture_default_str();
   sub->add_flag("--force", a->force, "overwrite outputs");

@@ -11,6 +11,8 @@
 #include "reflpose/core/reflection.h"
 #include "reflpose/core/rotation.h"
 #include "reflpose/pipeline/distortion.h"
+#include "reflpose/solver/combined_transform.h"
+#include "reflpose/solver/decomposition.h"
 #include "reflpose/solver/two_step.h"
 #include "reflpose/io/image_io.h"
 
@@ -25,6 +27,47 @@ Mat3 ReadR21(const std::filesystem::path& gt_path) {
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) R(r, c) = gt.at("R21").at(r).at(c).get<double>();
   return R;
+}
+
+double WrapDeg(double a) { return RadToDeg(WrapAngle(DegToRad(a))); }
+
+MatchAlignDiagnostics Diagnose(const MatchResult& r, const Mat3& R21, const Gbr& g1, const Gbr& g2,
+                               const RmAlignOptions& ao) {
+  MatchAlignDiagnostics d;
+  if (!r.step1.ok) return d;
+  d.valid = true;
+  const Step1Model& m = r.step1.model;
+  d.step1_phi_deg = RadToDeg(m.angles.phi);
+  d.step1_theta_deg = RadToDeg(m.angles.theta);
+  // The two z-x-z branches of the truth: (phi, eta, theta) and (phi + pi, -eta, theta + pi).
+  const EulerZXZ e = RotationToEulerZXZ(R21);
+  double best = 1e9;
+  for (int b = 0; b < 2; ++b) {
+    const double phi = RadToDeg(e.phi) + 180.0 * b, eta = b ? -RadToDeg(e.eta) : RadToDeg(e.eta),
+                 theta = RadToDeg(e.theta) + 180.0 * b;
+    const double err = std::max(std::abs(WrapDeg(d.step1_phi_deg - phi)), std::abs(WrapDeg(d.step1_theta_deg - theta)));
+    if (err < best) {
+      best = err;
+      d.gt_phi_deg = WrapDeg(phi);
+      d.gt_eta_deg = std::fmod(eta + 360.0, 360.0);
+      d.gt_theta_deg = WrapDeg(theta);
+    }
+  }
+  d.step1_angle_error_deg = best;
+  Mat3 G21_true = CombinedTransform(R21, g1, g2);
+  PhiTheta pt;
+  if (NormalizeG21(&G21_true, &pt)) d.step1_g21_rel_error = (m.G21 - G21_true).norm() / G21_true.norm();
+  else d.step1_g21_rel_error = -1.0;
+  if (r.align.ok) {
+    d.chosen_eta_deg = RadToDeg(r.align.eta);
+    d.chosen_score = r.align.correlation;
+  }
+  const auto dec = DecomposeG21(m.G21, m.angles.phi, DegToRad(d.gt_eta_deg), m.angles.theta);
+  d.true_eta_plausible = dec && ao.gbr_bounds.Contains(dec->g1) && ao.gbr_bounds.Contains(dec->g2);
+  if (d.true_eta_plausible) d.true_eta_score = RmAlignmentScore(r.rm1, r.rm2, dec->g1, dec->R21, dec->g2, ao);
+  d.true_transfer_score = RmAlignmentScore(r.rm1, r.rm2, g1, R21, g2, ao);
+  if (r.align.refined) d.refined_rotation_error_deg = RotationErrorDeg(r.align.R21, R21);
+  return d;
 }
 
 }  // namespace
@@ -85,6 +128,7 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
       if (RadToDeg(AngleBetween(l2_true, l2)) <= o.correct_rm_deg) ++p.rm_correct;
     }
     p.rm_precision = p.rm_matches ? static_cast<double>(p.rm_correct) / p.rm_matches : 0.0;
+    if (o.diagnose) p.diag = Diagnose(r, R21, g1, g2, matcher.rm_align);
     if (o.solve) {
       // The matcher ran step 1 with o.solver (matcher.align_solver below): not repeated.
       const SolverReport s = r.step1.ok ? SolveFromStep1(r.corrs, r.step1, o.solver) : SolveRelativePose(r.corrs, o.solver);

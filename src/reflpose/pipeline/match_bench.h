@@ -21,8 +21,26 @@ struct MatchBenchOptions {
   double correct_rm_deg = 5.0;   // a reflection match is correct within this angle [deg]
   bool solve = false;            // run the two-step solver on the matches
   SolverOptions solver;
+  bool diagnose = false;         // fill MatchBenchPair::diag (align matcher: step 1 and the sweep against the truth)
   uint64_t seed = 1;             // distortion seed (per pair: derived)
   int max_pairs = 0;             // 0 = all
+};
+
+// Where the RM alignment goes wrong (`bench match --diagnose`, align matcher): step 1's
+// (phi, theta) and G21 against the truth, and the sweep's score at its chosen eta, at the true
+// eta with step 1's G21, and at the true transfer (applied GBRs and gt R21).
+struct MatchAlignDiagnostics {
+  bool valid = false;               // step 1 ran
+  double gt_phi_deg = 0, gt_eta_deg = 0, gt_theta_deg = 0;  // branch of the truth nearest step 1's (phi, theta)
+  double step1_phi_deg = 0, step1_theta_deg = 0;
+  double step1_angle_error_deg = 0;  // max of |phi|, |theta| differences on that branch
+  double step1_g21_rel_error = 0;    // ||G21 - G21_true||_F / ||G21_true||_F (both normalised)
+  double chosen_eta_deg = -1;        // sweep's eta (-1: none)
+  double chosen_score = -1;          // sweep's score there
+  bool true_eta_plausible = false;   // step 1's G21 decomposes at the true eta within the GBR bounds
+  double true_eta_score = -1;        // the score at the true eta with step 1's G21 (-1: implausible / none)
+  double true_transfer_score = -1;   // the score of the true (g1, R21, g2)
+  double refined_rotation_error_deg = -1;  // --refine-align: the refined transfer's rotation error (-1: not refined)
 };
 
 struct MatchBenchPair {
@@ -39,6 +57,7 @@ struct MatchBenchPair {
   std::string solver_message;
   std::string match_note;  // the matcher's note (guided re-matching, RM alignment)
   double time_solve_s = 0.0;
+  MatchAlignDiagnostics diag;
 };
 
 // Pair directories need view1/2.exr, mask1/2.png, normal1/2.exr and gt.json (R21);

@@ -324,7 +324,41 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         r.time_match_s += Since(t);
         return;
       }
-      const RmAlignResult a = AlignRmsOverEta(s1.model, rm1, rm2, o.rm_align);
+      r.align = AlignRmsOverEta(s1.model, rm1, rm2, o.rm_align);
+      std::string refine_note;
+      if (o.rm_align.refine) {
+        // All nine parameters from the sweep's maxima: step 1's (phi, theta) may be far off.
+        const Correspondences rows = UnitRows(r.corrs);
+        RmRefineInput in;
+        in.rows = &rows;
+        in.t_pixel_px = o.align_solver.step1.pixel_threshold_px;
+        in.t_normal_rad = DegToRad(o.align_solver.step1.normal_threshold_deg);
+        Step1Model refined;
+        const double eta0 = r.align.eta;
+        RmAlignResult ra = RefineRmAlignment(s1.model, r.align, rm1, rm2, in, o.rm_align, &refined);
+        if (ra.refined) {
+          std::vector<char> inl;
+          const double g = ScoreStep1(rows, refined, in.t_pixel_px, in.t_normal_rad, &inl);
+          int n = 0;
+          for (char c : inl) n += c ? 1 : 0;
+          char line[200];
+          if (n >= o.align_solver.step1.min_inliers) {
+            const PhiTheta before = r.step1.model.angles;
+            r.step1.model = refined;
+            r.step1.score = g;
+            r.step1.inliers = std::move(inl);
+            r.step1.num_inliers = n;
+            r.align = std::move(ra);
+            std::snprintf(line, sizeof line, "refined: (phi, theta) (%.1f, %.1f) -> (%.1f, %.1f) deg, eta %.1f -> %.1f deg, %d pixel inliers; ",
+                          RadToDeg(before.phi), RadToDeg(before.theta), RadToDeg(refined.angles.phi),
+                          RadToDeg(refined.angles.theta), RadToDeg(eta0), RadToDeg(r.align.eta), n);
+          } else {
+            std::snprintf(line, sizeof line, "refinement dropped (%d pixel inliers); ", n);
+          }
+          refine_note = line;
+        }
+      }
+      const RmAlignResult& a = r.align;
       if (!a.ok) {
         r.note = a.plausible_etas == 0
                      ? "RM alignment: no eta decomposes step 1's G21 into plausible GBRs (|mu|, |nu| <= " +
@@ -338,7 +372,7 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         char line[160];
         std::snprintf(line, sizeof line, "RM alignment: eta %.1f deg, score %.3f (best more than 20 deg away %.3f), %d co-observed texels",
                       RadToDeg(a.eta), a.correlation, a.second_best, a.overlap);
-        r.note = line;
+        r.note = refine_note.empty() ? std::string(line) : "RM alignment " + refine_note + (line + 14);
       }
       r.time_match_s += Since(t);
       return;

@@ -82,6 +82,7 @@ struct MatchResult {
   int unguided_rows = 0;                  // normal-map rows before guided re-matching
   bool guided = false;                    // the rows come from guided re-matching
   Step1Model guided_gate;                 // guided: the step-1 model whose gate the final rows passed
+  RmAlignResult align;                    // rm_matcher "align": the sweep's result (ok = false otherwise)
   Step1Result step1;                      // step 1 (align_solver) on the final pixel rows, reusable by
                                           // SolveFromStep1; ok = false when neither "align" nor guided
   double time_crop_s = 0, time_rm_s = 0, time_features_s = 0, time_match_s = 0;  // [s]

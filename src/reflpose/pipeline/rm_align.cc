@@ -9,7 +9,9 @@
 #include "reflpose/core/rm_layout.h"
 #include "reflpose/core/rotation.h"
 #include "reflpose/rmap/rm_features.h"
+#include "reflpose/solver/combined_transform.h"
 #include "reflpose/solver/decomposition.h"
+#include "reflpose/solver/scores.h"
 
 namespace reflpose {
 namespace {
@@ -32,16 +34,15 @@ struct EtaScore {
   bool plausible = false;  // the decomposition exists and lies within the GBR bounds
 };
 
-EtaScore Score(const Step1Model& m, double eta, const std::vector<Texel>& t1, const RmGrid& rm2, double c2,
-               const RmAlignOptions& o, std::vector<std::pair<int, Vec3>>* pairs) {
+// The score of one transfer (g1, R21, g2) between the RMs; plausibility is the caller's.
+EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std::vector<Texel>& t1, const RmGrid& rm2,
+                       double c2, const RmAlignOptions& o, std::vector<std::pair<int, Vec3>>* pairs) {
   EtaScore sc;
-  const auto d = DecomposeG21(m.G21, m.angles.phi, eta, m.angles.theta);
-  if (!d || !o.gbr_bounds.Contains(d->g1) || !o.gbr_bounds.Contains(d->g2)) return sc;
   sc.plausible = true;
   double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
   int n = 0;
   for (size_t k = 0; k < t1.size(); ++k) {
-    const std::optional<Vec3> t = TransferReflectionNormal(t1[k].n, d->g1, d->R21, d->g2);
+    const std::optional<Vec3> t = TransferReflectionNormal(t1[k].n, g1, R21, g2);
     if (!t) continue;
     const Vec3& n2 = *t;
     if (rm2.LookupConfidence(n2) < o.min_confidence) continue;
@@ -58,7 +59,7 @@ EtaScore Score(const Step1Model& m, double eta, const std::vector<Texel>& t1, co
   const double N = 3.0 * n;
   // The solver's mild prior toward undistorted shapes (s_reg^e, as in its g2): near eta = 0
   // strongly flattening GBRs make any two RMs agree on a small patch.
-  const double prior = std::pow(GbrRegularizer(d->g1, d->g2), o.sreg_exponent);
+  const double prior = std::pow(GbrRegularizer(g1, g2), o.sreg_exponent);
   if (o.score == RmAlignScore::kAbsDifference) {
     // Both views see one environment through one camera: no gain or offset between them.
     sc.corr = prior * (1.0 - std::sqrt(std::max(sxx - 2 * sxy + syy, 0.0) / N));
@@ -69,6 +70,117 @@ EtaScore Score(const Step1Model& m, double eta, const std::vector<Texel>& t1, co
   const double c = (sxy - sx * sy / N) / std::sqrt(vx * vy);
   sc.corr = c > 0.0 ? prior * c : c;
   return sc;
+}
+
+EtaScore Score(const Step1Model& m, double eta, const std::vector<Texel>& t1, const RmGrid& rm2, double c2,
+               const RmAlignOptions& o, std::vector<std::pair<int, Vec3>>* pairs) {
+  const auto d = DecomposeG21(m.G21, m.angles.phi, eta, m.angles.theta);
+  if (!d || !o.gbr_bounds.Contains(d->g1) || !o.gbr_bounds.Contains(d->g2)) return EtaScore{};
+  return ScoreTransfer(d->g1, d->R21, d->g2, t1, rm2, c2, o, pairs);
+}
+
+// The reflection rows of one transfer: every floor(pairs / max_corrs)-th co-observed texel pair.
+void SetRows(const std::vector<Texel>& t1, const std::vector<std::pair<int, Vec3>>& pairs, int s, const RmAlignOptions& o,
+             RmAlignResult* r) {
+  r->corrs.clear();
+  r->px1.clear();
+  r->px2.clear();
+  const size_t st = std::max<size_t>(1, pairs.size() / std::max(1, o.max_corrs));
+  for (size_t k = 0; k < pairs.size(); k += st) {
+    const Texel& t = t1[pairs[k].first];
+    r->corrs.push_back(ReflectionCorr{t.n, pairs[k].second});
+    r->px1.push_back(t.px);
+    const Vec2 p = PixelOfDisk(DiskOfNormal(pairs[k].second, RmLayout::kReflection), s);
+    r->px2.push_back(Vec2(p.x() + 0.5, p.y() + 0.5));
+  }
+}
+
+// Nelder-Mead maximisation of f from x0 with initial steps `step` (standard coefficients).
+template <int N, typename F>
+Eigen::Matrix<double, N, 1> NelderMeadMax(const F& f, const Eigen::Matrix<double, N, 1>& x0,
+                                          const Eigen::Matrix<double, N, 1>& step, int max_evals, double* best_value) {
+  using V = Eigen::Matrix<double, N, 1>;
+  std::vector<V> x(N + 1, x0);
+  std::vector<double> fx(N + 1);
+  for (int i = 0; i < N; ++i) x[i + 1](i) += step(i);
+  int evals = 0;
+  for (int i = 0; i <= N; ++i) { fx[i] = f(x[i]); ++evals; }
+  std::vector<int> idx(N + 1);
+  while (evals < max_evals) {
+    for (int i = 0; i <= N; ++i) idx[i] = i;
+    std::sort(idx.begin(), idx.end(), [&](int a, int b) { return fx[a] > fx[b]; });  // best first
+    const int b = idx[0], w = idx[N], sw = idx[N - 1];
+    if (std::abs(fx[b] - fx[w]) < 1e-7) break;
+    V c = V::Zero();
+    for (int i = 0; i < N; ++i) c += x[idx[i]];
+    c /= N;
+    const V xr = c + (c - x[w]);
+    const double fr = f(xr); ++evals;
+    if (fr > fx[b]) {
+      const V xe = c + 2.0 * (c - x[w]);
+      const double fe = f(xe); ++evals;
+      if (fe > fr) { x[w] = xe; fx[w] = fe; } else { x[w] = xr; fx[w] = fr; }
+    } else if (fr > fx[sw]) {
+      x[w] = xr; fx[w] = fr;
+    } else {
+      const V xc = fr > fx[w] ? V(c + 0.5 * (xr - c)) : V(c + 0.5 * (x[w] - c));
+      const double fc = f(xc); ++evals;
+      if (fc > std::max(fr, fx[w])) {
+        x[w] = xc; fx[w] = fc;
+      } else {  // shrink toward the best
+        for (int i = 0; i <= N; ++i) {
+          if (i == b) continue;
+          x[i] = x[b] + 0.5 * (x[i] - x[b]);
+          fx[i] = f(x[i]); ++evals;
+        }
+      }
+    }
+  }
+  int b = 0;
+  for (int i = 1; i <= N; ++i) if (fx[i] > fx[b]) b = i;
+  *best_value = fx[b];
+  return x[b];
+}
+
+// The step-1 model of a transfer: G21 = G1^-T R21 G2^T normalised, offset = median residual.
+bool ModelOfTransfer(const Mat3& R21, const Gbr& g1, const Gbr& g2, const Correspondences& rows, Step1Model* m) {
+  m->G21 = CombinedTransform(R21, g1, g2);
+  if (!NormalizeG21(&m->G21, &m->angles)) return false;
+  std::vector<double> res;
+  res.reserve(rows.pixel_normal.size());
+  for (const PixelNormalCorr& c : rows.pixel_normal) res.push_back(PixelResidual(c.uv1, c.uv2, m->angles.phi, m->angles.theta, 0.0));
+  if (res.empty()) return false;
+  std::nth_element(res.begin(), res.begin() + res.size() / 2, res.end());
+  m->offset = res[res.size() / 2];
+  return true;
+}
+
+// rm1's confident texels (an even subsample of at most max_texels) and the scales c1, c2.
+std::vector<Texel> SampleTexels(const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& o, double* c2,
+                                int max_texels) {
+  if (rm1.empty() || rm2.empty() || rm1.size() != rm2.size()) throw std::invalid_argument("RM alignment: RMs must be non-empty and of one size");
+  if (rm1.layout != RmLayout::kReflection || rm2.layout != RmLayout::kReflection) {
+    throw std::invalid_argument("RM alignment: RMs must be in the reflection layout");
+  }
+  const int s = rm1.size();
+  const double c1 = RobustScale(rm1, o.min_confidence);
+  *c2 = o.score == RmAlignScore::kAbsDifference ? c1 : RobustScale(rm2, o.min_confidence);
+  std::vector<Texel> all;
+  for (int i = 0; i < s; ++i) {
+    for (int j = 0; j < s; ++j) {
+      if (!rm1.InDisk(i, j) || rm1.confidence.at(j, i) < o.min_confidence) continue;
+      Texel t;
+      t.n = NormalOfDisk(DiskOfPixel(i, j, s), RmLayout::kReflection);
+      for (int ch = 0; ch < 3; ++ch) t.value(ch) = std::log1p(std::max(rm1.rgb.at(j, i, ch), 0.0f) / c1);
+      t.px = Vec2(j + 0.5, i + 0.5);
+      all.push_back(t);
+    }
+  }
+  std::vector<Texel> t1;
+  if (all.size() < 30) return t1;
+  const size_t stride = std::max<size_t>(1, all.size() / std::max(1, max_texels));
+  for (size_t k = 0; k < all.size(); k += stride) t1.push_back(all[k]);
+  return t1;
 }
 
 }  // namespace
@@ -84,29 +196,11 @@ std::optional<Vec3> TransferReflectionNormal(const Vec3& n1_distorted, const Gbr
 }
 
 RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& o) {
-  if (rm1.empty() || rm2.empty() || rm1.size() != rm2.size()) throw std::invalid_argument("RM alignment: RMs must be non-empty and of one size");
-  if (rm1.layout != RmLayout::kReflection || rm2.layout != RmLayout::kReflection) {
-    throw std::invalid_argument("RM alignment: RMs must be in the reflection layout");
-  }
   RmAlignResult r;
   const int s = rm1.size();
-  const double c1 = RobustScale(rm1, o.min_confidence);
-  const double c2 = o.score == RmAlignScore::kAbsDifference ? c1 : RobustScale(rm2, o.min_confidence);
-  std::vector<Texel> all;
-  for (int i = 0; i < s; ++i) {
-    for (int j = 0; j < s; ++j) {
-      if (!rm1.InDisk(i, j) || rm1.confidence.at(j, i) < o.min_confidence) continue;
-      Texel t;
-      t.n = NormalOfDisk(DiskOfPixel(i, j, s), RmLayout::kReflection);
-      for (int ch = 0; ch < 3; ++ch) t.value(ch) = std::log1p(std::max(rm1.rgb.at(j, i, ch), 0.0f) / c1);
-      t.px = Vec2(j + 0.5, i + 0.5);
-      all.push_back(t);
-    }
-  }
-  if (all.size() < 30) return r;
-  std::vector<Texel> t1;
-  const size_t stride = std::max<size_t>(1, all.size() / o.max_texels);
-  for (size_t k = 0; k < all.size(); k += stride) t1.push_back(all[k]);
+  double c2 = 1.0;
+  const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels);
+  if (t1.empty()) return r;
 
   const int nc = static_cast<int>(std::lround(360.0 / o.coarse_step_deg));
   r.sweep.assign(nc, -1.0);
@@ -135,15 +229,137 @@ RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1, const RmGr
   r.eta = DegToRad(best_eta);
   r.correlation = sc.corr;
   r.overlap = sc.overlap;
-  const size_t st = std::max<size_t>(1, pairs.size() / std::max(1, o.max_corrs));
-  for (size_t k = 0; k < pairs.size(); k += st) {
-    const Texel& t = t1[pairs[k].first];
-    r.corrs.push_back(ReflectionCorr{t.n, pairs[k].second});
-    r.px1.push_back(t.px);
-    const Vec2 p = PixelOfDisk(DiskOfNormal(pairs[k].second, RmLayout::kReflection), s);
-    r.px2.push_back(Vec2(p.x() + 0.5, p.y() + 0.5));
-  }
+  SetRows(t1, pairs, s, o, &r);
   return r;
+}
+
+RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sweep, const RmGrid& rm1,
+                                const RmGrid& rm2, const RmRefineInput& in, const RmAlignOptions& o,
+                                Step1Model* refined, Gbr* g1_out, Gbr* g2_out, Mat3* R21_out) {
+  if (sweep.sweep.empty() || in.rows == nullptr || in.rows->pixel_normal.empty()) return sweep;
+  double c2 = 1.0;
+  const std::vector<Texel> t_search = SampleTexels(rm1, rm2, o, &c2, o.refine_texels);
+  if (t_search.empty()) return sweep;
+  // An even subsample of the pixel + 3D rows for the search.
+  Correspondences rows;
+  const size_t rstride = std::max<size_t>(1, in.rows->pixel_normal.size() / std::max(1, o.refine_rows));
+  for (size_t k = 0; k < in.rows->pixel_normal.size(); k += rstride) rows.pixel_normal.push_back(in.rows->pixel_normal[k]);
+  using V9 = Eigen::Matrix<double, 9, 1>;
+  auto unpack = [](const V9& x, Mat3* R, Gbr* g1, Gbr* g2) {
+    *R = EulerZXZToRotation<double>(x(0), x(1), x(2));
+    *g1 = Gbr{x(3), x(4), std::exp(x(5))};
+    *g2 = Gbr{x(6), x(7), std::exp(x(8))};
+  };
+  RmAlignOptions search_options = o;
+  search_options.sreg_exponent = o.refine_sreg_exponent;
+  auto objective = [&](const V9& x) {
+    Mat3 R;
+    Gbr g1, g2;
+    unpack(x, &R, &g1, &g2);
+    if (!o.gbr_bounds.Contains(g1) || !o.gbr_bounds.Contains(g2)) return -10.0;
+    const double rm = ScoreTransfer(g1, R, g2, t_search, rm2, c2, search_options, nullptr).corr;
+    if (rm <= -1.0) return -5.0;
+    Step1Model m;
+    if (!ModelOfTransfer(R, g1, g2, rows, &m)) return -5.0;
+    return rm + o.refine_pixel_weight * ScoreStep1(rows, m, in.t_pixel_px, in.t_normal_rad, nullptr);
+  };
+  // Starts: the best local maxima of the coarse sweep, at least 10 deg apart.
+  const int nc = static_cast<int>(sweep.sweep.size());
+  const double step_deg = 360.0 / nc;
+  std::vector<int> order;
+  for (int k = 0; k < nc; ++k) {
+    const double v = sweep.sweep[k];
+    if (v <= -1.0) continue;
+    if (v >= sweep.sweep[(k + nc - 1) % nc] && v >= sweep.sweep[(k + 1) % nc]) order.push_back(k);
+  }
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return sweep.sweep[a] > sweep.sweep[b]; });
+  std::vector<double> start_etas;
+  if (sweep.ok) start_etas.push_back(RadToDeg(sweep.eta));
+  for (int k : order) {
+    if (static_cast<int>(start_etas.size()) >= o.refine_starts) break;
+    bool far = true;
+    for (double e : start_etas) {
+      double d = std::abs(k * step_deg - e);
+      d = std::min(d, 360.0 - d);
+      far = far && d >= 10.0;
+    }
+    if (far) start_etas.push_back(k * step_deg);
+  }
+  V9 best_x;
+  double best_f = -1e9;
+  V9 step;
+  step << DegToRad(8.0), DegToRad(8.0), DegToRad(8.0), 0.2, 0.2, 0.2, 0.2, 0.2, 0.2;
+  std::vector<V9> starts;
+  for (double eta_deg : start_etas) {
+    const auto d = DecomposeG21(step1.G21, step1.angles.phi, DegToRad(eta_deg), step1.angles.theta);
+    if (!d) continue;
+    const EulerZXZ e = RotationToEulerZXZ(d->R21, std::sin(DegToRad(eta_deg)) < 0.0);
+    V9 x0;
+    x0 << e.phi, e.eta, e.theta, d->g1.mu, d->g1.nu, std::log(d->g1.lambda), d->g2.mu, d->g2.nu, std::log(d->g2.lambda);
+    starts.push_back(x0);
+  }
+  // Undistorted starts at step 1's (phi, theta): where no eta decomposes step 1's G21 into
+  // plausible GBRs the sweep has nothing to offer.
+  for (double eta_deg : o.refine_identity_etas_deg) {
+    V9 x0;
+    x0 << step1.angles.phi, DegToRad(eta_deg), step1.angles.theta, 0, 0, 0, 0, 0, 0;
+    starts.push_back(x0);
+  }
+  // Each start is independent (and deterministic): in parallel, the best taken in start order.
+  std::vector<V9> xs(starts.size());
+  std::vector<double> fs(starts.size(), -1e9);
+#pragma omp parallel for schedule(dynamic)
+  for (int k = 0; k < static_cast<int>(starts.size()); ++k) {
+    double f = 0.0;
+    V9 x = NelderMeadMax<9>(objective, starts[k], step, o.refine_max_evals, &f);
+    // Restarts from the optimum with a fresh simplex (Nelder-Mead stalls on flat stretches).
+    for (int rs = 0; rs < o.refine_restarts; ++rs) {
+      double f2 = 0.0;
+      const V9 x2 = NelderMeadMax<9>(objective, x, step, o.refine_max_evals / 2, &f2);
+      const bool better = f2 > f + 1e-4;
+      if (f2 > f) { x = x2; f = f2; }
+      if (!better) break;
+    }
+    xs[k] = x;
+    fs[k] = f;
+  }
+  for (size_t k = 0; k < starts.size(); ++k) {
+    if (fs[k] > best_f) { best_f = fs[k]; best_x = xs[k]; }
+  }
+  if (best_f <= -1.0) return sweep;
+  Mat3 R;
+  Gbr g1, g2;
+  unpack(best_x, &R, &g1, &g2);
+  Step1Model m;
+  if (!ModelOfTransfer(R, g1, g2, *in.rows, &m)) return sweep;
+  // Rows and score at the refined transfer with the full texel set (as the sweep reports).
+  const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels);
+  std::vector<std::pair<int, Vec3>> pairs;
+  const EtaScore sc = ScoreTransfer(g1, R, g2, t1, rm2, c2, o, &pairs);
+  if (sc.corr <= -1.0) return sweep;
+  RmAlignResult r = sweep;
+  r.ok = true;
+  r.refined = true;
+  r.R21 = R;
+  r.g1 = g1;
+  r.g2 = g2;
+  r.eta = RotationToEulerZXZ(R, std::sin(best_x(1)) < 0.0).eta;
+  r.correlation = sc.corr;
+  r.overlap = sc.overlap;
+  SetRows(t1, pairs, rm1.size(), o, &r);
+  *refined = m;
+  if (g1_out) *g1_out = g1;
+  if (g2_out) *g2_out = g2;
+  if (R21_out) *R21_out = R;
+  return r;
+}
+
+double RmAlignmentScore(const RmGrid& rm1, const RmGrid& rm2, const Gbr& g1, const Mat3& R21, const Gbr& g2,
+                        const RmAlignOptions& o) {
+  double c2 = 1.0;
+  const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels);
+  if (t1.empty()) return -1.0;
+  return ScoreTransfer(g1, R21, g2, t1, rm2, c2, o, nullptr).corr;
 }
 
 }  // namespace reflpose

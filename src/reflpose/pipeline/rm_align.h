@@ -32,6 +32,18 @@ struct RmAlignOptions {
   int max_texels = 3000;         // RM1 texels used (an even subsample)
   GbrBounds gbr_bounds;          // eta whose decomposition is implausible is not scored
   double sreg_exponent = 0.1;    // score x s_reg^e (0 = no prior)
+  // Refinement (RefineRmAlignment): a local search of all nine parameters (phi, eta, theta,
+  // both GBRs) for the best sum of the RM agreement and step 1's soft pixel + 3D score.
+  bool refine = true;
+  int refine_starts = 4;         // best sweep maxima (>= 10 deg apart) refined
+  int refine_max_evals = 600;    // objective evaluations per start (Nelder-Mead), half per restart
+  int refine_restarts = 3;       // restarts from the optimum with a fresh simplex while it improves
+  int refine_texels = 400;       // RM1 texels scored during the search (the final rows use max_texels)
+  double refine_sreg_exponent = 0.02;  // the s_reg prior's exponent during the search (the sweep's 0.1
+                                       // costs the true GBRs of sigma 0.5 about 15% of the score)
+  int refine_rows = 300;         // pixel + 3D rows scored during the search (an even subsample)
+  double refine_pixel_weight = 1.0;  // weight of the pixel + 3D score against the RM score
+  std::vector<double> refine_identity_etas_deg = {-50, -30, -15, 15, 30, 50};  // more starts: G1 = G2 = I at step 1's (phi, theta)
   int max_corrs = 400;           // subsampling stride floor(pairs / max_corrs): all pairs when
                                  // fewer than 2 max_corrs, else max_corrs to 2 max_corrs rows
 };
@@ -46,6 +58,9 @@ struct RmAlignResult {
   std::vector<Vec2> px1, px2;            // their texel coordinates (+0.5 centres)
   std::vector<double> sweep;             // correlation per coarse eta (-1: none)
   int plausible_etas = 0;                // coarse etas whose decomposition lies within gbr_bounds
+  bool refined = false;                  // RefineRmAlignment replaced the sweep's answer with:
+  Mat3 R21 = Mat3::Identity();           //   its rotation and GBRs
+  Gbr g1, g2;
 };
 
 // The texel map above for one distorted view-1 normal: the distorted view-2 normal that
@@ -57,5 +72,32 @@ std::optional<Vec3> TransferReflectionNormal(const Vec3& n1_distorted, const Gbr
 // rm1, rm2 in the reflection layout, of one size (std::invalid_argument otherwise).
 RmAlignResult AlignRmsOverEta(const Step1Model& step1, const RmGrid& rm1, const RmGrid& rm2,
                               const RmAlignOptions& options = {});
+
+// Step 1's model and hard thresholds the refinement scores the pixel + 3D rows with.
+struct RmRefineInput {
+  const Correspondences* rows = nullptr;  // pixel_normal rows (unit normals), step 1's frame
+  double t_pixel_px = 5.0;
+  double t_normal_rad = 0.349;
+};
+
+// Refines the sweep's answer: from each of the refine_starts best local maxima of
+// sweep.sweep (eta, and the decomposition of step 1's G21 there) a Nelder-Mead search over
+// (phi, eta, theta, mu1, nu1, log lambda1, mu2, nu2, log lambda2) maximises
+//   RM agreement (as in the sweep, with the s_reg prior) + refine_pixel_weight x g1
+// (step 1's soft score of the pixel + 3D rows under the combined transform of the
+// parameters, offset = median pixel residual), GBRs kept within gbr_bounds. Step 1's G21 is
+// only a start: its (phi, theta) come from a few pixels of parallax and are often tens of
+// degrees off (docs/matching.md), which no eta can repair. Returns the result at the best
+// parameters (eta, score, rows) and, in *step1, their step-1 model (G21, angles, offset);
+// returns `sweep` unchanged (and leaves *step1) when no start improves on it.
+RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sweep, const RmGrid& rm1,
+                                const RmGrid& rm2, const RmRefineInput& in, const RmAlignOptions& options,
+                                Step1Model* refined, Gbr* g1 = nullptr, Gbr* g2 = nullptr, Mat3* R21 = nullptr);
+
+// The sweep's score (same texels, scale and prior) of one given transfer (g1, R21, g2), e.g.
+// the ground truth's in `bench match --diagnose`; -1 when rm1 has too few confident texels or
+// the maps share too few. No plausibility check.
+double RmAlignmentScore(const RmGrid& rm1, const RmGrid& rm2, const Gbr& g1, const Mat3& R21, const Gbr& g2,
+                        const RmAlignOptions& options = {});
 
 }  // namespace reflpose

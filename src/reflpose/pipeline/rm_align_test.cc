@@ -17,6 +17,7 @@
 #include "reflpose/rmap/estimate.h"
 #include "reflpose/solver/combined_transform.h"
 #include "reflpose/solver/decomposition.h"
+#include "reflpose/solver/synthetic.h"
 
 namespace reflpose {
 namespace {
@@ -61,12 +62,75 @@ TEST(RmAlign, RecoversEtaFromTheRmsAgreement) {
   }
 }
 
+TEST(RmAlign, RefinementRepairsAWrongStepOneModel) {
+  // Pixel + 3D rows of a synthetic pair (noise, 30% outliers) and the mirror-sphere RMs of
+  // the same rotation and GBRs; step 1's (phi, theta) are 12 and 10 deg off, as on renders.
+  SyntheticOptions so;
+  so.num_pixel_normal = 800;
+  so.num_reflection = 0;
+  so.pixel_noise_px = 1.0;
+  so.normal_noise_deg = 3.0;
+  so.pixel_outlier_ratio = 0.3;
+  so.eta_min_deg = 20.0;
+  so.eta_max_deg = 40.0;
+  const SyntheticSet set = GenerateSynthetic(so, 7);
+  const RmGrid rm1 = SphereRm(Mat3::Identity(), set.g1), rm2 = SphereRm(set.R21.transpose(), set.g2);
+  const EulerZXZ e = set.euler;
+  const Mat3 R_wrong = EulerZXZToRotation<double>(e.phi + DegToRad(12.0), e.eta, e.theta - DegToRad(10.0));
+  Step1Model m;
+  m.G21 = CombinedTransform(R_wrong, set.g1, set.g2);
+  ASSERT_TRUE(NormalizeG21(&m.G21, &m.angles));
+  const RmAlignResult sweep = AlignRmsOverEta(m, rm1, rm2);
+  double sweep_error = 180.0;
+  if (sweep.ok) {
+    const auto d = DecomposeG21(m.G21, m.angles.phi, sweep.eta, m.angles.theta);
+    if (d) sweep_error = RotationErrorDeg(d->R21, set.R21);
+  }
+  EXPECT_GT(sweep_error, 5.0);  // the sweep alone cannot repair (phi, theta)
+  Correspondences rows = set.corrs;
+  for (auto& c : rows.pixel_normal) { c.n1.normalize(); c.n2.normalize(); }
+  RmRefineInput in;
+  in.rows = &rows;
+  RmAlignOptions o;
+  Step1Model refined;
+  const RmAlignResult r = RefineRmAlignment(m, sweep, rm1, rm2, in, o, &refined);
+  ASSERT_TRUE(r.ok);
+  ASSERT_TRUE(r.refined);
+  RmAlignOptions weak_prior;
+  weak_prior.sreg_exponent = o.refine_sreg_exponent;
+  EXPECT_GT(RmAlignmentScore(rm1, rm2, set.g1, set.R21, set.g2, weak_prior), 0.9);  // the truth agrees
+  EXPECT_LT(RmAlignmentScore(rm1, rm2, set.g1, R_wrong, set.g2, weak_prior), 0.9);  // a wrong rotation less
+  EXPECT_LT(RotationErrorDeg(r.R21, set.R21), 2.0)
+      << "sweep error " << sweep_error << " deg; RM score refined " << RmAlignmentScore(rm1, rm2, r.g1, r.R21, r.g2, weak_prior)
+      << ", true " << RmAlignmentScore(rm1, rm2, set.g1, set.R21, set.g2, weak_prior);
+  ASSERT_GT(r.corrs.size(), 100u);
+  int good = 0;
+  for (const ReflectionCorr& c : r.corrs) {
+    const Vec3 l2_true = set.R21.transpose() * Reflect<double>(GbrUndistort(c.n1, set.g1));
+    good += RadToDeg(AngleBetween(l2_true, Reflect<double>(GbrUndistort(c.n2, set.g2)))) < 5.0;
+  }
+  EXPECT_GT(good, 0.8 * r.corrs.size()) << good << " of " << r.corrs.size();
+  // The refined step-1 model's angles follow the refined rotation.
+  Step1Model truth;
+  truth.G21 = CombinedTransform(set.R21, set.g1, set.g2);
+  ASSERT_TRUE(NormalizeG21(&truth.G21, &truth.angles));
+  EXPECT_LT((refined.G21 - truth.G21).norm() / truth.G21.norm(), 0.1);
+  // Deterministic.
+  Step1Model again;
+  const RmAlignResult r2 = RefineRmAlignment(m, sweep, rm1, rm2, in, o, &again);
+  EXPECT_TRUE(r2.R21 == r.R21);
+}
+
 TEST(RmAlign, BadInputs) {
   Step1Model m;
   EXPECT_THROW(AlignRmsOverEta(m, RmGrid{}, RmGrid{}), std::invalid_argument);
   const RmGrid a = MakeRmGrid(RmLayout::kReflection, 64), b = MakeRmGrid(RmLayout::kNormal, 64);
   EXPECT_THROW(AlignRmsOverEta(m, a, b), std::invalid_argument);
   EXPECT_FALSE(AlignRmsOverEta(m, a, a).ok);  // nothing observed
+  // The refinement needs a sweep and rows: without them it returns the sweep unchanged.
+  const RmAlignResult none = AlignRmsOverEta(m, a, a);
+  Step1Model refined;
+  EXPECT_FALSE(RefineRmAlignment(m, none, a, a, RmRefineInput{}, RmAlignOptions{}, &refined).refined);
 }
 
 TEST(RmSift, MatchesAnEnvironmentRotatedAboutTheViewAxis) {
