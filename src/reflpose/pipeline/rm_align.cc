@@ -235,7 +235,7 @@ RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1, const RmGr
 
 RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sweep, const RmGrid& rm1,
                                 const RmGrid& rm2, const RmRefineInput& in, const RmAlignOptions& o,
-                                Step1Model* refined, Gbr* g1_out, Gbr* g2_out, Mat3* R21_out) {
+                                Step1Model* refined) {
   if (sweep.sweep.empty() || in.rows == nullptr || in.rows->pixel_normal.empty()) return sweep;
   double c2 = 1.0;
   const std::vector<Texel> t_search = SampleTexels(rm1, rm2, o, &c2, o.refine_texels);
@@ -348,9 +348,6 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
   r.overlap = sc.overlap;
   SetRows(t1, pairs, rm1.size(), o, &r);
   *refined = m;
-  if (g1_out) *g1_out = g1;
-  if (g2_out) *g2_out = g2;
-  if (R21_out) *R21_out = R;
   return r;
 }
 

@@ -81,18 +81,21 @@ struct RmRefineInput {
 };
 
 // Refines the sweep's answer: from each of the refine_starts best local maxima of
-// sweep.sweep (eta, and the decomposition of step 1's G21 there) a Nelder-Mead search over
-// (phi, eta, theta, mu1, nu1, log lambda1, mu2, nu2, log lambda2) maximises
-//   RM agreement (as in the sweep, with the s_reg prior) + refine_pixel_weight x g1
+// sweep.sweep (eta, and the decomposition of step 1's G21 there) and from undistorted starts
+// (G1 = G2 = I, step 1's (phi, theta), eta in refine_identity_etas_deg), a Nelder-Mead search
+// (with up to refine_restarts restarts) over (phi, eta, theta, mu1, nu1, log lambda1, mu2, nu2,
+// log lambda2) maximises
+//   RM agreement (as in the sweep, with the s_reg^refine_sreg_exponent prior) + refine_pixel_weight x g1
 // (step 1's soft score of the pixel + 3D rows under the combined transform of the
 // parameters, offset = median pixel residual), GBRs kept within gbr_bounds. Step 1's G21 is
 // only a start: its (phi, theta) come from a few pixels of parallax and are often tens of
 // degrees off (docs/matching.md), which no eta can repair. Returns the result at the best
-// parameters (eta, score, rows) and, in *step1, their step-1 model (G21, angles, offset);
-// returns `sweep` unchanged (and leaves *step1) when no start improves on it.
+// parameters (refined = true: eta, score, rows, R21, GBRs) and, in *refined, their step-1 model
+// (G21, angles, offset); returns `sweep` unchanged (and leaves *refined) when there is no sweep,
+// no row, or no start reaches a scored transfer. Deterministic (starts run in parallel).
 RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sweep, const RmGrid& rm1,
                                 const RmGrid& rm2, const RmRefineInput& in, const RmAlignOptions& options,
-                                Step1Model* refined, Gbr* g1 = nullptr, Gbr* g2 = nullptr, Mat3* R21 = nullptr);
+                                Step1Model* refined);
 
 // The sweep's score (same texels, scale and prior) of one given transfer (g1, R21, g2), e.g.
 // the ground truth's in `bench match --diagnose`; -1 when rm1 has too few confident texels or
