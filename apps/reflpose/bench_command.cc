@@ -114,6 +114,9 @@ struct BenchMatchArgs {
   bool no_distort = false, no_mutual = false, force = false, solve = false, guided = false, diagnose = false, no_refine_align = false;
   double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0, refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
   std::vector<double> refine_etas = RmAlignOptions{}.refine_identity_etas_deg;
+  int refine_starts = RmAlignOptions{}.refine_starts, refine_evals = RmAlignOptions{}.refine_max_evals,
+      refine_restarts = RmAlignOptions{}.refine_restarts, refine_texels = RmAlignOptions{}.refine_texels,
+      refine_rows = RmAlignOptions{}.refine_rows;
   std::vector<double> scales{1.0};
   std::string align_score = "absdiff";
 };
@@ -151,6 +154,11 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.rm_align.refine = !a.no_refine_align;
   o.matcher.rm_align.refine_pixel_weight = a.refine_pixel_weight;
   o.matcher.rm_align.refine_identity_etas_deg = a.refine_etas;
+  o.matcher.rm_align.refine_starts = a.refine_starts;
+  o.matcher.rm_align.refine_max_evals = a.refine_evals;
+  o.matcher.rm_align.refine_restarts = a.refine_restarts;
+  o.matcher.rm_align.refine_texels = a.refine_texels;
+  o.matcher.rm_align.refine_rows = a.refine_rows;
   const auto res = RunMatchBench(a.pairs, o, [](const MatchBenchPair& p, int i, int n) {
     std::fprintf(stderr, "[%d/%d] %s: %d pixel matches (precision %s), %d RM matches (precision %.3f), %.0f ms", i, n,
                  p.name.c_str(), p.matches, p.correct < 0 ? "n/a" : std::to_string(p.precision).substr(0, 5).c_str(),
@@ -421,6 +429,11 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_flag("--no-refine-align", m->no_refine_align, "align matcher: the eta sweep alone, without refining all nine parameters (RM agreement + step 1's pixel + 3D score)");
   ms->add_option("--refine-pixel-weight", m->refine_pixel_weight, "align refinement: weight of step 1's pixel + 3D score")->capture_default_str();
   ms->add_option("--refine-etas", m->refine_etas, "align refinement: etas [deg] of the undistorted starts at step 1's (phi, theta)")->delimiter(',')->capture_default_str();
+  ms->add_option("--refine-starts", m->refine_starts, "align refinement: sweep maxima refined")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_option("--refine-evals", m->refine_evals, "align refinement: Nelder-Mead evaluations per start (half per restart)")->check(CLI::PositiveNumber)->capture_default_str();
+  ms->add_option("--refine-restarts", m->refine_restarts, "align refinement: restarts per start while the score improves")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_option("--refine-texels", m->refine_texels, "align refinement: RM texels scored per evaluation")->check(CLI::PositiveNumber)->capture_default_str();
+  ms->add_option("--refine-rows", m->refine_rows, "align refinement: pixel + 3D rows scored per evaluation")->check(CLI::PositiveNumber)->capture_default_str();
   ms->add_flag("--diagnose", m->diagnose, "align matcher: per-pair step-1 angles and G21 against the truth and the sweep score at the chosen eta, the true eta and the true transfer (JSON \"diagnostics\")");
   ms->add_option("--max-pairs", m->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
   ms->add_option("--spread-fraction", m->spread_fraction, "candidate-spread filter fraction")->capture_default_str();

@@ -2,6 +2,8 @@
 // Templated on the scalar so that Ceres autodiff cost functions use the same code.
 #pragma once
 
+#include <random>
+
 #include "reflpose/core/types.h"
 
 namespace reflpose {
@@ -25,6 +27,10 @@ Eigen::Matrix<T, 3, 3> GbrInverseTranspose(const T& mu, const T& nu, const T& la
 inline Mat3 GbrInverseTranspose(const Gbr& g) {
   return GbrInverseTranspose<double>(g.mu, g.nu, g.lambda);
 }
+
+// A random GBR of the training augmentation and of issue 4's acceptance distortion:
+// mu, nu ~ sigma N(0,1), lambda = exp(log_lambda_sigma N(0,1)).
+Gbr RandomGbr(std::mt19937_64& rng, double sigma = 0.5, double log_lambda_sigma = 0.5);
 
 // Distorted normal n' = Norm(G^-T n).
 Vec3 GbrDistort(const Vec3& n, const Gbr& g);

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "reflpose/core/rotation.h"
@@ -52,6 +53,31 @@ TEST(Gbr, CombinedTransformMapsDistortedNormals) {
   const Mat3 G12 = CombinedTransformInverse<double>(R21, g1.mu, g1.nu, g1.lambda, g2.mu,
                                                     g2.nu, g2.lambda);
   EXPECT_LT((G12 * G21 - Mat3::Identity()).norm(), 1e-12);
+}
+
+TEST(Gbr, RandomGbrIsSeededAndHasTheAugmentationSpread) {
+  std::mt19937_64 a(7), b(7);
+  const Gbr x = RandomGbr(a), y = RandomGbr(b);
+  EXPECT_EQ(x.mu, y.mu);
+  EXPECT_EQ(x.nu, y.nu);
+  EXPECT_EQ(x.lambda, y.lambda);
+  // mu, nu ~ sigma N(0,1), log lambda ~ log_lambda_sigma N(0,1): sample moments of 20000 draws.
+  const int n = 20000;
+  double s_mu = 0, s_mu2 = 0, s_nu2 = 0, s_ll = 0, s_ll2 = 0;
+  for (int i = 0; i < n; ++i) {
+    const Gbr g = RandomGbr(a, 0.5, 0.25);
+    ASSERT_GT(g.lambda, 0.0);
+    s_mu += g.mu;
+    s_mu2 += g.mu * g.mu;
+    s_nu2 += g.nu * g.nu;
+    s_ll += std::log(g.lambda);
+    s_ll2 += std::log(g.lambda) * std::log(g.lambda);
+  }
+  EXPECT_NEAR(s_mu / n, 0.0, 0.02);
+  EXPECT_NEAR(std::sqrt(s_mu2 / n), 0.5, 0.02);
+  EXPECT_NEAR(std::sqrt(s_nu2 / n), 0.5, 0.02);
+  EXPECT_NEAR(s_ll / n, 0.0, 0.01);
+  EXPECT_NEAR(std::sqrt(s_ll2 / n), 0.25, 0.01);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <random>
 #include <stdexcept>
 
+#include "reflpose/core/gbr.h"
 #include "reflpose/nn/checkpoint.h"
 #include "reflpose/nn/feature_net.h"
 #include "reflpose/nn/train_util.h"
@@ -53,13 +54,10 @@ PairTensors ToTensors(const FeatureTrainingPair& p) {
 // Random GBR distortion n' = Norm(G^-T n) and Gaussian tangent noise, masked.
 torch::Tensor Distort(const torch::Tensor& n, const torch::Tensor& m, std::mt19937_64& rng,
                       const FeatureTrainOptions& o, bool gbr) {
-  std::normal_distribution<double> nd(0.0, 1.0);
   torch::Tensor x = n.clone();
-  if (gbr) {
-    const double mu = o.gbr_sigma * nd(rng), nu = o.gbr_sigma * nd(rng);
-    const double lam = std::exp(o.log_lambda_sigma * nd(rng));
-    auto nz = x[2];
-    x = torch::stack({x[0] - (mu / lam) * nz, x[1] - (nu / lam) * nz, nz / lam});
+  if (gbr) {  // G^-T n (core/gbr.h), row by row on the 3 x H x W tensor
+    const Mat3 M = GbrInverseTranspose(RandomGbr(rng, o.gbr_sigma, o.log_lambda_sigma));
+    x = torch::stack({M(0, 0) * x[0] + M(0, 2) * x[2], M(1, 1) * x[1] + M(1, 2) * x[2], M(2, 2) * x[2]});
   }
   if (o.normal_noise_deg > 0.0) {
     x = F::normalize(x, F::NormalizeFuncOptions().dim(0).eps(1e-8));

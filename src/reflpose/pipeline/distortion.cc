@@ -7,15 +7,6 @@
 
 namespace reflpose {
 
-Gbr RandomGbr(std::mt19937_64& rng, double sigma, double log_lambda_sigma) {
-  std::normal_distribution<double> nd(0.0, 1.0);
-  Gbr g;
-  g.mu = sigma * nd(rng);
-  g.nu = sigma * nd(rng);
-  g.lambda = std::exp(log_lambda_sigma * nd(rng));
-  return g;
-}
-
 void DistortNormalImage(Image* n, const Image& mask, const Gbr& g, double alpha, double noise_deg,
                         std::mt19937_64& rng) {
   std::normal_distribution<double> nd(0.0, 1.0);

@@ -36,7 +36,8 @@ struct RmAlignOptions {
   // both GBRs) for the best sum of the RM agreement and step 1's soft pixel + 3D score.
   bool refine = true;
   int refine_starts = 4;         // best sweep maxima (>= 10 deg apart) refined
-  int refine_max_evals = 600;    // objective evaluations per start (Nelder-Mead), half per restart
+  int refine_max_evals = 400;    // objective evaluations per start (Nelder-Mead), half per restart
+                                 // (600 before: same accuracy on the validation split, 1.5x the time)
   int refine_restarts = 3;       // restarts from the optimum with a fresh simplex while it improves
   int refine_texels = 400;       // RM1 texels scored during the search (the final rows use max_texels)
   double refine_sreg_exponent = 0.02;  // the s_reg prior's exponent during the search (the sweep's 0.1

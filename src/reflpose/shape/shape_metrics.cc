@@ -41,8 +41,15 @@ double Cost(const std::vector<NormalPair>& v, const Gbr& g) {
 
 }  // namespace
 
-Gbr FitGbr(const Image& pred, const Image& gt, const Image& mask) {
+Gbr FitGbr(const Image& pred, const Image& gt, const Image& mask, const GbrFitBounds& b) {
   const std::vector<NormalPair> v = Collect(pred, gt, mask);
+  const double lmin = std::exp(-b.max_abs_log_lambda), lmax = std::exp(b.max_abs_log_lambda);
+  auto project = [&](Gbr g) {
+    g.mu = std::clamp(g.mu, -b.max_abs_mu_nu, b.max_abs_mu_nu);
+    g.nu = std::clamp(g.nu, -b.max_abs_mu_nu, b.max_abs_mu_nu);
+    g.lambda = std::clamp(g.lambda, lmin, lmax);
+    return g;
+  };
   // cross(gt, G^T p) = 0 with G^T p = (px + mu pz, py + nu pz, lambda pz): linear in x.
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
   Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
@@ -59,7 +66,7 @@ Gbr FitGbr(const Image& pred, const Image& gt, const Image& mask) {
   }
   Eigen::Vector3d x = A.ldlt().solve(rhs);
   Gbr best{0.0, 0.0, 1.0};
-  if (x.allFinite() && x.z() > 0.05) best = Gbr{x.x(), x.y(), x.z()};
+  if (x.allFinite() && x.z() > 0.0) best = project(Gbr{x.x(), x.y(), x.z()});
   if (Cost(v, Gbr{0.0, 0.0, 1.0}) < Cost(v, best)) best = Gbr{0.0, 0.0, 1.0};
   // Damped Gauss-Newton on the 3 parameters with numeric derivatives.
   double cost = Cost(v, best), damping = 1e-3;
@@ -81,7 +88,7 @@ Gbr FitGbr(const Image& pred, const Image& gt, const Image& mask) {
     bool improved = false;
     for (int tries = 0; tries < 8 && !improved; ++tries) {
       const Eigen::Vector3d d = -(JtJ + damping * Eigen::Matrix3d(JtJ.diagonal().asDiagonal())).ldlt().solve(Jtr);
-      Gbr g{best.mu + d.x(), best.nu + d.y(), std::max(0.05, best.lambda + d.z())};
+      const Gbr g = project(Gbr{best.mu + d.x(), best.nu + d.y(), best.lambda + d.z()});
       const double c = Cost(v, g);
       if (c < cost) {
         improved = std::abs(cost - c) > 1e-12 * std::max(1.0, cost);

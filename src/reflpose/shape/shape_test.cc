@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+
+#include <cmath>
 
 #include "reflpose/core/gbr.h"
 #include "reflpose/shape/depth_fit.h"
@@ -69,6 +72,31 @@ TEST(ShapeMetrics, FitGbrRecoversAppliedDistortion) {
   EXPECT_NEAR(g.lambda, applied.lambda, 1e-3);
   EXPECT_GT(MeanAngularErrorDeg(pred, gt, mask), 5.0);
   EXPECT_LT(MeanAngularErrorDeg(pred, gt, mask, &g), 0.05);
+}
+
+TEST(ShapeMetrics, FitGbrStaysWithinTheBoundsOnAnUnrelatedPrediction) {
+  // A prediction unrelated to the truth (the sphere mirrored left-right and top-bottom): the
+  // unbounded least-squares fit runs off towards mu, nu, lambda -> infinity, where Norm(G^T pred)
+  // is one constant normal; the fit must stay within the solver's bounds.
+  const int s = 64;
+  const Image mask = DiskMask(s, 28.0);
+  const Image gt = SphereNormals(s, 28.0, mask);
+  Image pred = gt;
+  for (int y = 0; y < s; ++y)
+    for (int x = 0; x < s; ++x) {
+      pred.at(x, y, 0) = -gt.at(x, y, 0) * 0.3f + 0.6f * gt.at(x, y, 2);
+      pred.at(x, y, 1) = -gt.at(x, y, 1) * 0.3f;
+    }
+  const GbrFitBounds b;
+  const Gbr g = FitGbr(pred, gt, mask, b);
+  EXPECT_LE(std::abs(g.mu), b.max_abs_mu_nu + 1e-12);
+  EXPECT_LE(std::abs(g.nu), b.max_abs_mu_nu + 1e-12);
+  EXPECT_LE(std::abs(std::log(g.lambda)), b.max_abs_log_lambda + 1e-12);
+  const Gbr loose = FitGbr(pred, gt, mask, GbrFitBounds{1e6, 30.0});
+  std::printf("bounded fit (%.3g, %.3g, %.3g), loose fit (%.3g, %.3g, %.3g)\n", g.mu, g.nu, g.lambda, loose.mu, loose.nu, loose.lambda);
+  EXPECT_GT(std::abs(loose.mu) + std::abs(loose.nu) + std::abs(std::log(loose.lambda)), 10.0);
+  // The bounds matter here: the loose fit's error is lower (it scores a near-constant map).
+  EXPECT_LT(MeanAngularErrorDeg(pred, gt, mask, &loose), MeanAngularErrorDeg(pred, gt, mask, &g));
 }
 
 TEST(DepthFit, IntegratesSphereNormals) {
