@@ -75,9 +75,10 @@ TEST(ShapeMetrics, FitGbrRecoversAppliedDistortion) {
 }
 
 TEST(ShapeMetrics, FitGbrStaysWithinTheBoundsOnAnUnrelatedPrediction) {
-  // A prediction unrelated to the truth (the sphere mirrored left-right and top-bottom): the
-  // unbounded least-squares fit runs off towards mu, nu, lambda -> infinity, where Norm(G^T pred)
-  // is one constant normal; the fit must stay within the solver's bounds.
+  // A prediction unrelated to the truth (the sphere's tangent components negated, shrunk and
+  // shifted along x by its depth component): the unbounded least-squares fit runs off towards
+  // mu, nu, lambda -> infinity, where Norm(G^T pred) is one constant normal; the fit must stay
+  // within the solver's bounds.
   const int s = 64;
   const Image mask = DiskMask(s, 28.0);
   const Image gt = SphereNormals(s, 28.0, mask);
