@@ -169,6 +169,8 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   });
   double prec = 0.0, m = 0.0, t = 0.0, rprec = 0.0, rm = 0.0;
   int with = 0, rwith = 0, with_gt = 0, unsolved = 0;
+  double vm = 0.0, vprec = 0.0;  // step-1 inliers (geometrically verified matches)
+  int vpairs = 0, vwith = 0, v200 = 0;
   std::vector<double> errs, pmatch, rmatch;
   nlohmann::json j;
   for (const auto& p : res) {
@@ -180,6 +182,12 @@ void RunBenchMatch(const BenchMatchArgs& a) {
       if (p.matches) { prec += p.precision; ++with; }
     }
     if (p.rm_matches) { rprec += p.rm_precision; ++rwith; }
+    if (p.verified >= 0) {
+      ++vpairs;
+      vm += p.verified;
+      if (p.verified > 0) { vprec += static_cast<double>(p.verified_correct) / p.verified; ++vwith; }
+      if (p.verified >= 200) ++v200;
+    }
     if (a.solve) {
       if (p.solved) errs.push_back(p.rotation_error_deg);
       else ++unsolved;
@@ -187,6 +195,10 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     nlohmann::json row = {{"pair", p.name}, {"matches", p.matches}, {"correct", p.correct}, {"precision", p.precision},
                           {"rm_matches", p.rm_matches}, {"rm_correct", p.rm_correct}, {"rm_precision", p.rm_precision},
                           {"time_s", p.time_s}, {"match_note", p.match_note}};
+    if (p.verified >= 0) {
+      row["step1_inliers"] = p.verified;
+      row["step1_inliers_correct"] = p.verified_correct;
+    }
     if (a.solve) {
       row["solved"] = p.solved;
       row["rotation_error_deg"] = p.solved ? nlohmann::json(p.rotation_error_deg) : nlohmann::json(nullptr);
@@ -215,6 +227,11 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   } else {
     std::printf("  pixel+3D: mean matches %.1f (no corr12.exr: precision not measured)\n", m / n);
   }
+  if (vpairs) {
+    std::printf("  step-1 inliers (verified pixel+3D matches, %d pairs that ran step 1): mean %.1f, mean precision "
+                "(pairs with inliers) %.4f, %d pairs with >= 200\n",
+                vpairs, vm / vpairs, vwith ? vprec / vwith : 0.0, v200);
+  }
   if (a.rm_matcher != "none") {
     std::printf("  reflection (%s): mean matches %.1f, mean precision within %.0f deg (pairs with matches) %.4f, %d pairs without matches\n",
                 a.rm_matcher.c_str(), rm / n, o.correct_rm_deg, mean_rprec, static_cast<int>(res.size()) - rwith);
@@ -226,6 +243,12 @@ void RunBenchMatch(const BenchMatchArgs& a) {
                   {"pairs_without_rm_matches", static_cast<int>(res.size()) - rwith},
                   {"model", a.model}, {"model_rmap", a.model_rmap}, {"rm_matcher", a.rm_matcher}, {"align_score", a.align_score}, {"seed", a.seed}, {"gbr", o.distort}, {"noise_deg", o.noise_deg},
                   {"mean_time_s", t / n}};
+  if (vpairs) {
+    j["summary"]["step1_pairs"] = vpairs;
+    j["summary"]["mean_step1_inliers"] = vm / vpairs;
+    j["summary"]["mean_step1_inlier_precision"] = vwith ? vprec / vwith : 0.0;
+    j["summary"]["step1_pairs_with_200_inliers"] = v200;
+  }
   if (a.solve) {
     int u5 = 0, u10 = 0;
     for (double e : errs) { u5 += e < 5.0; u10 += e < 10.0; }

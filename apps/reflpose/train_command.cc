@@ -137,6 +137,9 @@ void RegisterTrainSfs(CLI::App* train) {
   sub->add_option("--lr", a->o.learning_rate, "Adam learning rate")->capture_default_str();
   sub->add_option("--rm-weight", a->o.rm_weight, "weight of the RM loss")->capture_default_str();
   sub->add_option("--iterations", a->o.iterations, "unrolled RM / normal alternations")->capture_default_str();
+  sub->add_option("--gbr-loss", a->o.gbr_loss_weight,
+                  "weight of the GBR-invariant normal loss (1 - cos after each view's best GBR fit), 0..1")
+      ->capture_default_str();
   sub->add_option("--teacher-rm", a->o.teacher_rm_prob, "probability that the normal network sees the ground-truth RM")->capture_default_str();
   sub->add_option("--work-size", a->work_size, "crop side [px] (as `reflpose shape`)")->capture_default_str();
   sub->add_option("--threads", a->o.threads, "torch threads")->capture_default_str();

@@ -190,4 +190,56 @@ SfsNet LoadSfsNet(const std::string& path) {
   });
 }
 
+torch::Tensor NormalLoss(const torch::Tensor& n, const torch::Tensor& gt, const torch::Tensor& mask) {
+  torch::Tensor cos = (n * gt).sum(1, true);
+  return ((1.0 - cos) * mask).sum() / mask.sum().clamp_min(1.0);
+}
+
+torch::Tensor FitGbrLinear(const torch::Tensor& n, const torch::Tensor& gt, const torch::Tensor& mask) {
+  torch::NoGradGuard ng;
+  const int64_t B = n.size(0);
+  const torch::Tensor p = n.detach().reshape({B, 3, -1}), g = gt.reshape({B, 3, -1});
+  const torch::Tensor m = mask.reshape({B, 1, -1});
+  const torch::Tensor px = p.select(1, 0), py = p.select(1, 1), pz = p.select(1, 2);
+  const torch::Tensor gx = g.select(1, 0), gy = g.select(1, 1), gz = g.select(1, 2);
+  const torch::Tensor zero = torch::zeros_like(px);
+  // Rows: equation e (3) x parameter k (3) per pixel, masked; right-hand sides per equation.
+  torch::Tensor rows = torch::stack({torch::stack({zero, -gz * pz, gy * pz}, 1),
+                                     torch::stack({gz * pz, zero, -gx * pz}, 1),
+                                     torch::stack({-gy * pz, gx * pz, zero}, 1)},
+                                    1) * m.unsqueeze(1);  // B x 3 x 3 x N
+  torch::Tensor rhs = torch::stack({gz * py, -gz * px, gy * px - gx * py}, 1) * m;  // B x 3 x N
+  torch::Tensor A = torch::einsum("bekn,beln->bkl", {rows, rows}) + 1e-6 * torch::eye(3).unsqueeze(0);
+  torch::Tensor r = torch::einsum("bekn,ben->bk", {rows, rhs}).unsqueeze(2);
+  torch::Tensor x = torch::linalg_solve(A, r, true).squeeze(2);  // B x 3
+  const torch::Tensor ok = (x.select(1, 2) > 0) & torch::isfinite(x).all(1);
+  torch::Tensor mu = x.select(1, 0).clamp(-3.0, 3.0), nu = x.select(1, 1).clamp(-3.0, 3.0);
+  torch::Tensor lam = x.select(1, 2).clamp(std::exp(-2.0), std::exp(2.0));
+  mu = torch::where(ok, mu, torch::zeros_like(mu));
+  nu = torch::where(ok, nu, torch::zeros_like(nu));
+  lam = torch::where(ok, lam, torch::ones_like(lam));
+  return torch::stack({mu, nu, lam}, 1);
+}
+
+torch::Tensor UndistortGbr(const torch::Tensor& n, const torch::Tensor& gbr) {
+  const torch::Tensor mu = gbr.select(1, 0).view({-1, 1, 1}), nu = gbr.select(1, 1).view({-1, 1, 1});
+  const torch::Tensor lam = gbr.select(1, 2).view({-1, 1, 1});
+  const torch::Tensor nz = n.select(1, 2);
+  torch::Tensor u = torch::stack({n.select(1, 0) + mu * nz, n.select(1, 1) + nu * nz, lam * nz}, 1);
+  return u / u.norm(2, 1, true).clamp_min(1e-8);
+}
+
+torch::Tensor MixedNormalLoss(const torch::Tensor& n, const torch::Tensor& gt, const torch::Tensor& mask, double w) {
+  if (w <= 0.0) return NormalLoss(n, gt, mask);
+  auto per_view = [&](const torch::Tensor& x) {
+    return (((1.0 - (x * gt).sum(1, true)) * mask).sum({1, 2, 3}) / mask.sum({1, 2, 3}).clamp_min(1.0));
+  };
+  const torch::Tensor raw = per_view(n);
+  const torch::Tensor fit = torch::minimum(per_view(UndistortGbr(n, FitGbrLinear(n, gt, mask))), raw);
+  // Pixel-weighted over the batch like NormalLoss.
+  const torch::Tensor wts = mask.sum({1, 2, 3});
+  const torch::Tensor both = (1.0 - w) * raw + w * fit;
+  return (both * wts).sum() / wts.sum().clamp_min(1.0);
+}
+
 }  // namespace reflpose

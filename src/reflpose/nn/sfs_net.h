@@ -96,6 +96,22 @@ class SfsNetImpl : public torch::nn::Module {
 };
 TORCH_MODULE(SfsNet);
 
+// Training losses of the normals (B x 3 x S x S unit normals, B x 1 x S x S mask).
+// NormalLoss: mean(1 - cos(n, gt)) over the object pixels of the batch.
+torch::Tensor NormalLoss(const torch::Tensor& n, const torch::Tensor& gt, const torch::Tensor& mask);
+// Per view, the GBR (mu, nu, lambda) that best undistorts n towards gt: the linear least
+// squares cross(gt, G^T n) = 0 with G^T n = (n_x + mu n_z, n_y + nu n_z, lambda n_z) (as
+// shape/shape_metrics' FitGbr starts), projected onto the solver's bounds (|mu|, |nu| <= 3,
+// |log lambda| <= 2); a view whose solution has lambda <= 0 keeps the identity. B x 3, no
+// gradient (the fit is a constant of the loss).
+torch::Tensor FitGbrLinear(const torch::Tensor& n, const torch::Tensor& gt, const torch::Tensor& mask);
+// Norm(G^T n) for per-view GBRs (B x 3: mu, nu, lambda); gradients flow through n.
+torch::Tensor UndistortGbr(const torch::Tensor& n, const torch::Tensor& gbr);
+// (1 - w) mean(1 - cos(n, gt)) + w mean(1 - cos(Norm(G^T n), gt)), G fitted per view by
+// FitGbrLinear (per view the better of the fit and the identity, as the metric takes);
+// pixel-weighted over the batch. w = 0 is NormalLoss.
+torch::Tensor MixedNormalLoss(const torch::Tensor& n, const torch::Tensor& gt, const torch::Tensor& mask, double w);
+
 // Weights + options sidecar (path + ".json"); Load throws std::runtime_error with a
 // one-line message when the file is missing or does not fit.
 void SaveSfsNet(SfsNet& net, const std::string& path);

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "reflpose/nn/checkpoint.h"
 #include "reflpose/nn/sfs_training.h"
 
 namespace reflpose {
@@ -90,6 +91,33 @@ TEST(SfsNet, SameSeedSameWeights) {
   auto pa = a->parameters(), pb = b->parameters();
   ASSERT_EQ(pa.size(), pb.size());
   for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i]));
+}
+
+TEST(SfsNet, GbrInvariantLossIgnoresAGbrAndTheFitStaysInItsBounds) {
+  const SfsView v = SphereView(32, 0.0);
+  const torch::Tensor gt = ImageToTensor(v.normals, 3).unsqueeze(0);
+  const torch::Tensor mask = (ImageToTensor(v.mask, 1) > 0.5).to(torch::kFloat).unsqueeze(0);
+  // Distort by G (mu, nu, lambda): n' = Norm(G^-T n), G^-T = Norm-free (-mu/l, -nu/l, 1/l).
+  auto distort = [&](double mu, double nu, double l) {
+    return UndistortGbr(gt, torch::tensor({{-mu / l, -nu / l, 1.0 / l}}, torch::kFloat)) * mask;
+  };
+  const torch::Tensor n = distort(0.4, -0.3, 1.5);
+  const torch::Tensor g = FitGbrLinear(n, gt, mask);
+  EXPECT_NEAR(g[0][0].item<double>(), 0.4, 1e-3);
+  EXPECT_NEAR(g[0][1].item<double>(), -0.3, 1e-3);
+  EXPECT_NEAR(g[0][2].item<double>(), 1.5, 1e-3);
+  EXPECT_GT(MixedNormalLoss(n, gt, mask, 0.0).item<double>(), 0.02);
+  EXPECT_LT(MixedNormalLoss(n, gt, mask, 1.0).item<double>(), 1e-5);
+  EXPECT_NEAR(MixedNormalLoss(n, gt, mask, 0.0).item<double>(), NormalLoss(n, gt, mask).item<double>(), 1e-7);
+  // A distortion beyond the bounds is fitted at the bound, and the loss stays above zero.
+  const torch::Tensor far = distort(5.0, 0.0, 1.0);
+  const torch::Tensor gf = FitGbrLinear(far, gt, mask);
+  EXPECT_NEAR(gf[0][0].item<double>(), 3.0, 1e-6);
+  EXPECT_GT(MixedNormalLoss(far, gt, mask, 1.0).item<double>(), 1e-3);
+  // The loss's gradient flows through the prediction.
+  torch::Tensor p = n.clone().requires_grad_(true);
+  MixedNormalLoss(p, distort(0.0, 0.0, 1.0), mask, 0.5).backward();
+  EXPECT_GT(p.grad().abs().sum().item<double>(), 0.0);
 }
 
 TEST(SfsNet, SaveLoadRoundTripAndBadFiles) {

@@ -104,17 +104,15 @@ Batch Stack(const std::vector<ViewTensors>& v) {
   return b;
 }
 
-torch::Tensor NormalLoss(const torch::Tensor& n, const torch::Tensor& gt, const torch::Tensor& mask) {
-  torch::Tensor cos = (n * gt).sum(1, true);
-  return ((1.0 - cos) * mask).sum() / mask.sum().clamp_min(1.0);
-}
-
-// Mean angular error [deg] of the last iteration over the views' object pixels.
-double ValidationErrorDeg(SfsNet& net, const std::vector<ViewTensors>& val, int iterations) {
+// Mean angular error [deg] of the last iteration over the views' object pixels; with
+// after_gbr, also after each view's bounded linear GBR fit (FitGbrLinear; the better of it and
+// the identity per view).
+double ValidationErrorDeg(SfsNet& net, const std::vector<ViewTensors>& val, int iterations,
+                          double* after_gbr = nullptr) {
   if (val.empty()) return -1.0;
   torch::NoGradGuard ng;
   net->eval();
-  double sum = 0.0, count = 0.0;
+  double sum = 0.0, count = 0.0, sum_gbr = 0.0;
   for (size_t i = 0; i < val.size(); i += 8) {
     std::vector<ViewTensors> chunk(val.begin() + i, val.begin() + std::min(val.size(), i + 8));
     Batch b = Stack(chunk);
@@ -123,8 +121,16 @@ double ValidationErrorDeg(SfsNet& net, const std::vector<ViewTensors>& val, int 
     torch::Tensor deg = torch::acos(cos) * (180.0 / M_PI);
     sum += (deg * b.mask).sum().item<double>();
     count += b.mask.sum().item<double>();
+    if (after_gbr) {
+      const torch::Tensor& n = out.normals.back();
+      const torch::Tensor u = UndistortGbr(n, FitGbrLinear(n, b.gt, b.mask));
+      const torch::Tensor per_raw = (deg * b.mask).sum({1, 2, 3});
+      const torch::Tensor dg = torch::acos((u * b.gt).sum(1, true).clamp(-1.0, 1.0)) * (180.0 / M_PI);
+      sum_gbr += torch::minimum((dg * b.mask).sum({1, 2, 3}), per_raw).sum().item<double>();
+    }
   }
   net->train();
+  if (after_gbr) *after_gbr = count > 0 ? sum_gbr / count : -1.0;
   return count > 0 ? sum / count : -1.0;
 }
 
@@ -149,6 +155,7 @@ int SfsDefaultRmSize() { return SfsNetOptions().rm_size; }
 std::string SfsTrainOptions::Check() const {
   if (steps < 1 || batch < 1) return "steps >= 1 and batch >= 1";
   if (!(learning_rate > 0) || !(rm_weight >= 0)) return "learning_rate > 0 and rm_weight >= 0";
+  if (!(gbr_loss_weight >= 0 && gbr_loss_weight <= 1)) return "gbr_loss_weight in [0, 1]";
   if (!(teacher_rm_prob >= 0 && teacher_rm_prob <= 1)) return "teacher_rm_prob in [0, 1]";
   if (iterations < 1) return "iterations >= 1";
   if (threads < 1) return "threads >= 1";
@@ -204,7 +211,7 @@ SfsTrainReport TrainSfsNet(const std::vector<SfsView>& train, const std::vector<
     SfsOutput out = net->forward(b.log_image, b.mask, b.init, o.iterations, b.log_rm, teacher);
     torch::Tensor ln = torch::zeros({}), lr = torch::zeros({});
     for (int k = 0; k < o.iterations; ++k) {
-      ln = ln + NormalLoss(out.normals[k], b.gt, b.mask);
+      ln = ln + MixedNormalLoss(out.normals[k], b.gt, b.mask, o.gbr_loss_weight);
       lr = lr + (out.log_rms[k] - b.log_rm).abs().mean();
     }
     torch::Tensor loss = (ln + o.rm_weight * lr) / static_cast<double>(o.iterations);
@@ -228,9 +235,11 @@ SfsTrainReport TrainSfsNet(const std::vector<SfsView>& train, const std::vector<
     }
     if (step % o.checkpoint_every == 0) save_checkpoint();
     if (o.val_every > 0 && step % o.val_every == 0 && !va.empty()) {
-      char line[128];
-      std::snprintf(line, sizeof line, "val step %d: mean normal error %.2f deg", step,
-                    ValidationErrorDeg(net, va, o.iterations));
+      char line[160];
+      double gbr = 0.0;
+      const double raw = ValidationErrorDeg(net, va, o.iterations, &gbr);
+      std::snprintf(line, sizeof line, "val step %d: mean normal error %.2f deg (after the linear GBR fit %.2f deg)",
+                    step, raw, gbr);
       log(line);
     }
   }

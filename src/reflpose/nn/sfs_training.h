@@ -1,7 +1,8 @@
 // Supervised training of the single-view networks (nn/sfs_net.h; paper supplement D,
 // REFERENCE-NOTES "Single-view shape"): the RM / normal alternation is unrolled from the
 // silhouette's normals and every iteration is supervised, normals by 1 - cos against the
-// ground truth, RMs by L1 in log1p units against the rendered ground-truth RM.
+// ground truth (optionally in part after each view's best GBR fit, gbr_loss_weight), RMs by
+// L1 in log1p units against the rendered ground-truth RM.
 // Augmentation: horizontal / vertical flips (image, normals and RM flipped together: a
 // mirrored environment); teacher forcing of the RM seen by the normal network. Checkpoints, resume, SIGINT-safe, progress, a validation metric.
 // This header is LibTorch-free (the CLI and pipeline drive training and inference).
@@ -38,6 +39,8 @@ struct SfsTrainOptions {
   int batch = 8;                 // views per step
   double learning_rate = 1e-3;   // Adam
   double rm_weight = 0.5;        // weight of the RM L1 (log1p units) against the normal 1 - cos
+  double gbr_loss_weight = 0.0;  // weight w of the GBR-invariant normal loss: (1 - w) (1 - cos) +
+                                 // w (1 - cos after the view's best linear GBR fit); 0 = plain
   int iterations = 2;            // unrolled RM / normal alternations
   bool flips = true;             // flip augmentation
   double teacher_rm_prob = 0.0;  // per view and iteration: the normal network sees the ground-truth RM

@@ -110,13 +110,22 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     p.match_note = r.note;
     if (has_dense) {
       p.correct = 0;
-      for (const PixelNormalCorr& c : r.corrs.pixel_normal) {
+      const bool verified = r.step1.ok && r.step1.inliers.size() == r.corrs.pixel_normal.size();
+      // Step 1 ran but found no model (its message says why): no verified match.
+      if (verified || (!r.step1.ok && !r.step1.message.empty())) p.verified = p.verified_correct = 0;
+      for (size_t k = 0; k < r.corrs.pixel_normal.size(); ++k) {
+        const PixelNormalCorr& c = r.corrs.pixel_normal[k];
         const int x = std::clamp(static_cast<int>(c.uv1.x()), 0, gt.width - 1);
         const int y = std::clamp(static_cast<int>(c.uv1.y()), 0, gt.height - 1);
-        if (gt.at(x, y, 2) < 0.5f) continue;  // not visible in view 2: wrong by definition
-        // corr12 holds the projection of view-1 pixel centres; shift by the sub-pixel offset.
-        const Vec2 truth(gt.at(x, y, 0), gt.at(x, y, 1));
-        if ((c.uv2 - truth).norm() <= o.correct_px + 0.75) ++p.correct;  // 0.75: centre offset bound
+        // Not visible in view 2: wrong by definition. corr12 holds the projection of view-1
+        // pixel centres; 0.75 px bounds the sub-pixel offset of the match's centre.
+        const bool ok = gt.at(x, y, 2) >= 0.5f &&
+                        (c.uv2 - Vec2(gt.at(x, y, 0), gt.at(x, y, 1))).norm() <= o.correct_px + 0.75;
+        if (ok) ++p.correct;
+        if (verified && r.step1.inliers[k]) {
+          ++p.verified;
+          if (ok) ++p.verified_correct;
+        }
       }
       p.precision = p.matches ? static_cast<double>(p.correct) / p.matches : 0.0;
     }

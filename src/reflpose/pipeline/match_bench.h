@@ -48,6 +48,9 @@ struct MatchBenchPair {
   int matches = 0;
   int correct = -1;       // within correct_px of the ground truth (corr12.exr); -1: no corr12.exr
   double precision = 0.0; // correct / matches (0 when no match or no ground truth)
+  int verified = -1;         // matches that are inliers of the matcher's final step-1 model (0 when
+                             // step 1 failed; -1: step 1 not run, e.g. --rm-matcher none, or no ground truth)
+  int verified_correct = -1; // of those, correct
   int rm_matches = 0;     // reflection correspondences
   int rm_correct = 0;     // within correct_rm_deg (from the GBRs applied and gt.json's R21)
   double rm_precision = 0.0;

@@ -5,8 +5,11 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "reflpose/core/rotation.h"
+#include "reflpose/io/image_io.h"
+#include "reflpose/pipeline/match_bench.h"
 #include "reflpose/nn/feature_net.h"
 #include "reflpose/solver/scores.h"
 
@@ -130,6 +133,58 @@ TEST_F(Matcher, GuidedRowsPassTheStepOneGate) {
   EXPECT_FALSE(plain.guided);
   EXPECT_FALSE(plain.step1.ok);
   EXPECT_EQ(static_cast<int>(plain.corrs.pixel_normal.size()), r.unguided_rows);
+}
+
+// A pair directory of `reflpose dataset`'s layout: two views of the bumpy sphere, the second
+// shifted by (dx, dy) px (R21 = I). corr12.exr holds the shifted pixel centres on the right
+// half and, to give the bench wrong matches to count, centres 10 px further right on the left half.
+void WriteShiftedPair(const std::filesystem::path& d, int dx, int dy) {
+  std::filesystem::create_directories(d);
+  const ViewInput v1 = Blob(160, 160, 80, 80, 60), v2 = Blob(160, 160, 80 + dx, 80 + dy, 60);
+  Image corr(160, 160, 3);
+  for (int y = 0; y < 160; ++y)
+    for (int x = 0; x < 160; ++x) {
+      if (!(v1.mask.at(x, y) > 0.5f)) continue;
+      corr.at(x, y, 0) = static_cast<float>(x + 0.5 + dx + (x < 80 ? 10 : 0));
+      corr.at(x, y, 1) = static_cast<float>(y + 0.5 + dy);
+      corr.at(x, y, 2) = 1.0f;
+    }
+  WriteExr((d / "view1.exr").string(), v1.image);
+  WriteExr((d / "view2.exr").string(), v2.image);
+  WriteMask((d / "mask1.png").string(), v1.mask);
+  WriteMask((d / "mask2.png").string(), v2.mask);
+  WriteExr((d / "normal1.exr").string(), v1.normals);
+  WriteExr((d / "normal2.exr").string(), v2.normals);
+  WriteExr((d / "corr12.exr").string(), corr);
+  std::ofstream((d / "gt.json").string()) << R"({"R21": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})";
+}
+
+TEST(MatchBench, StepOneInliersAreASubsetOfTheMatchesAndCountedAgainstTheTruth) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("reflpose_match_bench_test_" + std::to_string(::getpid()));
+  WriteShiftedPair(dir / "000000", 6, -3);
+  MatchBenchOptions o;
+  o.matcher.normal_model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
+  o.matcher.threads = 1;
+  o.matcher.rm_align.refine = false;
+  o.distort = false;
+  o.noise_deg = 0.0;
+  const std::vector<MatchBenchPair> res = RunMatchBench(dir.string(), o);
+  ASSERT_EQ(res.size(), 1u);
+  const MatchBenchPair& p = res[0];
+  ASSERT_GT(p.matches, 50);
+  EXPECT_GT(p.precision, 0.2);  // about the right half of the matches agree with corr12
+  EXPECT_LT(p.precision, 0.8);
+  ASSERT_GE(p.verified, 4);     // step 1 ran (align matcher) and found a model
+  EXPECT_LE(p.verified, p.matches);
+  EXPECT_LE(p.verified_correct, p.verified);
+  EXPECT_LE(p.verified_correct, p.correct);
+  EXPECT_LT(p.verified_correct, p.verified);  // counted against the truth, not copied
+  EXPECT_GE(static_cast<double>(p.verified_correct) / p.verified, p.precision - 0.05);
+  // Without the align matcher step 1 does not run: no verified count.
+  o.matcher.rm_matcher = "none";
+  EXPECT_EQ(RunMatchBench(dir.string(), o)[0].verified, -1);
+  std::filesystem::remove_all(dir);
 }
 
 TEST_F(Matcher, BadInputs) {
