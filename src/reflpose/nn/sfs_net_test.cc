@@ -97,7 +97,8 @@ TEST(SfsNet, GbrInvariantLossIgnoresAGbrAndTheFitStaysInItsBounds) {
   const SfsView v = SphereView(32, 0.0);
   const torch::Tensor gt = ImageToTensor(v.normals, 3).unsqueeze(0);
   const torch::Tensor mask = (ImageToTensor(v.mask, 1) > 0.5).to(torch::kFloat).unsqueeze(0);
-  // Distort by G (mu, nu, lambda): n' = Norm(G^-T n), G^-T = Norm-free (-mu/l, -nu/l, 1/l).
+  // Distort by G (mu, nu, l): n' = Norm(G^-T n) = Norm(n_x - (mu / l) n_z, n_y - (nu / l) n_z,
+  // n_z / l), i.e. UndistortGbr with the parameters (-mu / l, -nu / l, 1 / l).
   auto distort = [&](double mu, double nu, double l) {
     return UndistortGbr(gt, torch::tensor({{-mu / l, -nu / l, 1.0 / l}}, torch::kFloat)) * mask;
   };
