@@ -25,6 +25,9 @@ run test_nodistort_s095 --pairs "$TEST" --model "$M" --no-distort --rm-matcher n
 # Guided re-matching under step 1's model (opt-in, pipeline/matcher.h): the step-1 gate, and a tighter one.
 run test_guided --pairs "$TEST" --model "$M" --solve --guided
 run test_guided_p2_n10 --pairs "$TEST" --model "$M" --solve --guided --guided-pixel 2 --guided-normal 10
+# Position refinement of step 1's inliers (opt-in, pipeline/matcher.h), with the RM refinement and with the sweep alone.
+run test_position3 --pairs "$TEST" --model "$M" --solve --diagnose --position-rounds 3
+run test_position3_sweep --pairs "$TEST" --model "$M" --solve --diagnose --no-refine-align --position-rounds 3
 # SKIP_FIXED=1 skips the runs whose figures do not depend on the default model (the ablation
 # pair at step 2000 and the RM matchers' RM figures), e.g. after retraining feature_normal_gbr.
 if [ "${SKIP_FIXED:-0}" != 1 ]; then

@@ -109,7 +109,8 @@ void RunBenchSolver(const BenchSolverArgs& a) {
 
 struct BenchMatchArgs {
   std::string pairs, model, model_rmap, out, rm_matcher = "align";
-  int max_pairs = 0, threads = 2, guided_rounds = 1;
+  int max_pairs = 0, threads = 2, guided_rounds = 1, position_rounds = MatchPipelineOptions{}.position_rounds;
+  double position_window = MatchPipelineOptions{}.position_window, position_prior = MatchPipelineOptions{}.position_prior_px;
   uint64_t seed = 1;
   bool no_distort = false, no_mutual = false, force = false, solve = false, guided = false, diagnose = false, no_refine_align = false;
   double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0, refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
@@ -121,12 +122,67 @@ struct BenchMatchArgs {
   std::string align_score = "absdiff";
 };
 
+nlohmann::json MatJson(const Mat3& m) {
+  nlohmann::json j = nlohmann::json::array();
+  for (int r = 0; r < 3; ++r) j.push_back({m(r, 0), m(r, 1), m(r, 2)});
+  return j;
+}
+
 double Quantile(std::vector<double> v, double q) {
   if (v.empty()) return -1.0;
   std::sort(v.begin(), v.end());
   const double x = q * (v.size() - 1);
   const size_t i = static_cast<size_t>(x);
   return i + 1 < v.size() ? v[i] + (x - i) * (v[i + 1] - v[i]) : v[i];
+}
+
+// --diagnose: where step 1 loses its accuracy (docs/matching.md, "What limits step 1's G21").
+void PrintDiagnosisSummary(const std::vector<MatchBenchPair>& res, nlohmann::json* j) {
+  std::vector<double> ang, g21, lean, truesweep, closer;
+  std::vector<double> og[5], oa[5], os[5];
+  for (const MatchBenchPair& p : res) {
+    const MatchAlignDiagnostics& d = p.diag;
+    if (!d.valid) continue;
+    ang.push_back(d.step1_angle_error_deg);
+    g21.push_back(d.step1_g21_rel_error);
+    lean.push_back(d.lean_toward_identity);
+    truesweep.push_back(d.true_g21_sweep_rotation_error_deg >= 0 ? d.true_g21_sweep_rotation_error_deg : 1e9);
+    if (d.closer_raw_fraction >= 0) closer.push_back(d.closer_raw_fraction);
+    for (int k = 0; k < 5; ++k) {
+      if (d.oracle_rows[k] == 0) continue;  // no ground truth (no corr12.exr)
+      og[k].push_back(d.oracle_g21_rel_error[k] >= 0 ? d.oracle_g21_rel_error[k] : 1e9);
+      oa[k].push_back(d.oracle_angle_error_deg[k] >= 0 ? d.oracle_angle_error_deg[k] : 1e9);
+      os[k].push_back(d.oracle_sweep_rotation_error_deg[k] >= 0 ? d.oracle_sweep_rotation_error_deg[k] : 1e9);
+    }
+  }
+  if (ang.empty()) return;
+  auto under = [](const std::vector<double>& v, double t) { return static_cast<int>(std::count_if(v.begin(), v.end(), [t](double x) { return x < t; })); };
+  auto med = [](const std::vector<double>& v) { const double m = Quantile(v, 0.5); return m >= 1e8 ? std::string("failed") : std::to_string(m).substr(0, 5); };
+  std::printf("  diagnose (%zu pairs with step 1; failures count as infinite):\n", ang.size());
+  std::printf("    step 1 (the matcher's final model): (phi, theta) error median %s deg (%d under 3 deg), G21 relative error median %s,"
+              " leans toward G21 = I on %d pairs (lean median %s)\n",
+              med(ang).c_str(), under(ang, 3.0), med(g21).c_str(), static_cast<int>(std::count_if(lean.begin(), lean.end(), [](double x) { return x > 0; })),
+              med(lean).c_str());
+  std::printf("    eta sweep on the true G21: rotation error median %s deg, under 3 / 5 / 10 deg: %d / %d / %d\n", med(truesweep).c_str(),
+              under(truesweep, 3), under(truesweep, 5), under(truesweep, 10));
+  nlohmann::json& s = (*j)["summary"]["diagnose"];
+  s = {{"step1_angle_error_median_deg", Quantile(ang, 0.5)}, {"step1_g21_rel_error_median", Quantile(g21, 0.5)},
+       {"true_g21_sweep_rotation_error_median_deg", Quantile(truesweep, 0.5)}, {"true_g21_sweep_under_5", under(truesweep, 5)}};
+  static const char* kName[5] = {"correct matches as read", "true positions", "dense ground truth", "correct, full-resolution normals",
+                                 "true positions + 0.7 px iid"};
+  static const char* kKey[5] = {"correct", "truepos", "dense", "fullres", "jitter"};
+  for (int k : {0, 3, 4, 1, 2}) {
+    if (og[k].empty()) continue;
+    std::printf("    step 1 on %-33s G21 relative error median %s, (phi, theta) median %s deg, sweep rotation error median %s deg (%d under 5)\n",
+                (std::string(kName[k]) + ":").c_str(), med(og[k]).c_str(), med(oa[k]).c_str(), med(os[k]).c_str(), under(os[k], 5));
+    s["oracle"][kKey[k]] = {{"g21_rel_error_median", Quantile(og[k], 0.5)}, {"angle_error_median_deg", Quantile(oa[k], 0.5)},
+                            {"sweep_rotation_error_median_deg", Quantile(os[k], 0.5)}, {"sweep_under_5", under(os[k], 5)}};
+  }
+  if (!closer.empty()) {
+    std::printf("    correct matches whose n2 is closer to the raw n1 than the true position's: median share %s (over one half on %d of %zu pairs)\n",
+                med(closer).c_str(), static_cast<int>(std::count_if(closer.begin(), closer.end(), [](double x) { return x > 0.5; })), closer.size());
+    s["closer_raw_fraction_median"] = Quantile(closer, 0.5);
+  }
 }
 
 void RunBenchMatch(const BenchMatchArgs& a) {
@@ -144,6 +200,9 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.guided_pixel_px = a.guided_pixel;
   o.matcher.guided_rounds = a.guided_rounds;
   o.matcher.guided_normal_deg = a.guided_normal;
+  o.matcher.position_rounds = a.position_rounds;
+  o.matcher.position_window = a.position_window;
+  o.matcher.position_prior_px = a.position_prior;
   o.matcher.rm_align.score = a.align_score == "correlation" ? RmAlignScore::kCorrelation : RmAlignScore::kAbsDifference;
   o.distort = !a.no_distort;
   o.noise_deg = a.noise;
@@ -213,7 +272,21 @@ void RunBenchMatch(const BenchMatchArgs& a) {
                             {"chosen_eta_deg", d.chosen_eta_deg}, {"chosen_score", d.chosen_score},
                             {"true_eta_plausible", d.true_eta_plausible}, {"true_eta_score", d.true_eta_score},
                             {"true_transfer_score", d.true_transfer_score},
-                            {"refined_rotation_error_deg", d.refined_rotation_error_deg}};
+                            {"refined_rotation_error_deg", d.refined_rotation_error_deg},
+                            {"true_g21_sweep_rotation_error_deg", d.true_g21_sweep_rotation_error_deg},
+                            {"true_g21_sweep_score", d.true_g21_sweep_score}};
+      row["diagnostics"]["step1_g21"] = MatJson(d.step1_g21);
+      row["diagnostics"]["closer_raw_fraction"] = d.closer_raw_fraction;
+      row["diagnostics"]["closer_true_fraction"] = d.closer_true_fraction;
+      row["diagnostics"]["lean_toward_identity"] = d.lean_toward_identity;
+      row["diagnostics"]["true_g21"] = MatJson(d.true_g21);
+      for (int k = 0; k < 5; ++k) {
+        static const char* kName[5] = {"correct", "truepos", "dense", "fullres", "jitter"};
+        row["diagnostics"]["oracle"][kName[k]] = {{"rows", d.oracle_rows[k]}, {"g21_rel_error", d.oracle_g21_rel_error[k]},
+                                                  {"angle_error_deg", d.oracle_angle_error_deg[k]},
+                                                  {"sweep_rotation_error_deg", d.oracle_sweep_rotation_error_deg[k]},
+                                                  {"g21", MatJson(d.oracle_g21[k])}};
+      }
     }
     j["pairs"].push_back(row);
   }
@@ -267,6 +340,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
                              {"p25_deg", Quantile(errs, 0.25)}, {"p75_deg", Quantile(errs, 0.75)}, {"p90_deg", Quantile(errs, 0.9)},
                              {"under_5", u5}, {"under_10", u10}};
   }
+  if (a.diagnose) PrintDiagnosisSummary(res, &j);
   if (!a.out.empty()) WriteJsonFile(j, a.out);
 }
 
@@ -468,6 +542,9 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--guided-rounds", m->guided_rounds, "guided re-matching rounds")->check(CLI::PositiveNumber)->capture_default_str();
   ms->add_option("--guided-pixel", m->guided_pixel, "guided re-matching pixel gate [input px] (0 = step 1's T_I)")->check(CLI::NonNegativeNumber)->capture_default_str();
   ms->add_option("--guided-normal", m->guided_normal, "guided re-matching normal gate [deg] (0 = step 1's T_N)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_option("--position-rounds", m->position_rounds, "position refinement rounds: step-1 inliers' view-2 positions moved to fit step 1's model, then step 1 re-run (0 = off)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_option("--position-window", m->position_window, "position refinement window [+- crop px]")->check(CLI::PositiveNumber)->capture_default_str();
+  ms->add_option("--position-prior", m->position_prior, "position refinement displacement prior [crop px] (0 = none)")->check(CLI::NonNegativeNumber)->capture_default_str();
   ms->add_option("--out", m->out, "per-pair JSON");
   ms->add_flag("--force", m->force, "overwrite --out");
   ms->callback([m]() { RunBenchMatch(*m); });

@@ -10,4 +10,9 @@ reflpose_test(pipeline_test
 if(TARGET pipeline_test)
   # Tests that need a trained model read the committed one (models/ is part of the checkout).
   target_compile_definitions(pipeline_test PRIVATE REFLPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  if(TARGET reflpose_render)
+    # matcher_test renders a pair for the bench's diagnosis (the module itself does not render).
+    target_link_libraries(pipeline_test PRIVATE reflpose_render)
+    target_compile_definitions(pipeline_test PRIVATE REFLPOSE_HAVE_RENDER=1)
+  endif()
 endif()

@@ -31,6 +31,55 @@ Mat3 ReadR21(const std::filesystem::path& gt_path) {
 
 double WrapDeg(double a) { return RadToDeg(WrapAngle(DegToRad(a))); }
 
+// max(|d phi|, |d theta|) [deg] of a step-1 model against the nearer z-x-z branch of R21.
+double AngleErrorDeg(const Step1Model& m, const Mat3& R21) {
+  const EulerZXZ e = RotationToEulerZXZ(R21);
+  double best = 1e9;
+  for (int b = 0; b < 2; ++b) {
+    best = std::min(best, std::max(std::abs(WrapDeg(RadToDeg(m.angles.phi) - RadToDeg(e.phi) - 180.0 * b)),
+                                   std::abs(WrapDeg(RadToDeg(m.angles.theta) - RadToDeg(e.theta) - 180.0 * b))));
+  }
+  return best;
+}
+
+Vec3 BilinearNormal(const Image& n, const Vec2& p) {
+  const int x0 = static_cast<int>(std::floor(p.x() - 0.5)), y0 = static_cast<int>(std::floor(p.y() - 0.5));
+  const double fx = p.x() - 0.5 - x0, fy = p.y() - 0.5 - y0;
+  Vec3 v = Vec3::Zero();
+  for (int dy = 0; dy <= 1; ++dy) {
+    for (int dx = 0; dx <= 1; ++dx) {
+      const int xx = std::clamp(x0 + dx, 0, n.width - 1), yy = std::clamp(y0 + dy, 0, n.height - 1);
+      const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
+      v += w * Vec3(n.at(xx, yy, 0), n.at(xx, yy, 1), n.at(xx, yy, 2));
+    }
+  }
+  return v;
+}
+
+// Step 1 on oracle rows, k-th slot of d (MatchAlignDiagnostics::oracle_*).
+void OracleStep1(const Correspondences& rows, const Mat3& R21, const Gbr& g1, const Gbr& g2, const MatchResult& r,
+                 const MatchPipelineOptions& mo, int k, MatchAlignDiagnostics* d) {
+  d->oracle_rows[k] = static_cast<int>(rows.pixel_normal.size());
+  if (rows.pixel_normal.size() < 8) return;
+  Correspondences unit = rows;
+  for (PixelNormalCorr& c : unit.pixel_normal) {
+    c.n1.normalize();
+    c.n2.normalize();
+  }
+  const Step1Result s1 = RunStep1(unit, mo.align_solver.step1);
+  if (!s1.ok) return;
+  Mat3 G21_true = CombinedTransform(R21, g1, g2);
+  PhiTheta pt;
+  if (!NormalizeG21(&G21_true, &pt)) return;
+  d->oracle_g21_rel_error[k] = (s1.model.G21 - G21_true).norm() / G21_true.norm();
+  d->oracle_g21[k] = s1.model.G21;
+  d->oracle_angle_error_deg[k] = AngleErrorDeg(s1.model, R21);
+  const RmAlignResult ts = AlignRmsOverEta(s1.model, r.rm1, r.rm2, mo.rm_align);
+  if (!ts.ok) return;
+  const auto td = DecomposeG21(s1.model.G21, s1.model.angles.phi, ts.eta, s1.model.angles.theta);
+  if (td) d->oracle_sweep_rotation_error_deg[k] = RotationErrorDeg(td->R21, R21);
+}
+
 MatchAlignDiagnostics Diagnose(const MatchResult& r, const Mat3& R21, const Gbr& g1, const Gbr& g2,
                                const RmAlignOptions& ao) {
   MatchAlignDiagnostics d;
@@ -56,8 +105,27 @@ MatchAlignDiagnostics Diagnose(const MatchResult& r, const Mat3& R21, const Gbr&
   d.step1_angle_error_deg = best;
   Mat3 G21_true = CombinedTransform(R21, g1, g2);
   PhiTheta pt;
-  if (NormalizeG21(&G21_true, &pt)) d.step1_g21_rel_error = (m.G21 - G21_true).norm() / G21_true.norm();
-  else d.step1_g21_rel_error = -1.0;
+  if (NormalizeG21(&G21_true, &pt)) {
+    d.step1_g21_rel_error = (m.G21 - G21_true).norm() / G21_true.norm();
+    d.step1_g21 = m.G21;
+    d.true_g21 = G21_true;
+    const Mat3 T = G21_true / G21_true.norm();
+    Mat3 G = m.G21 / m.G21.norm();
+    if ((G.array() * T.array()).sum() < 0.0) G = -G;
+    const Mat3 u = Mat3::Identity() / std::sqrt(3.0) - T;
+    if (u.squaredNorm() > 1e-12) d.lean_toward_identity = ((G - T).array() * u.array()).sum() / u.squaredNorm();
+    Step1Model tm;
+    tm.G21 = G21_true;
+    tm.angles = pt;
+    const RmAlignResult ts = AlignRmsOverEta(tm, r.rm1, r.rm2, ao);
+    if (ts.ok) {
+      const auto td = DecomposeG21(tm.G21, tm.angles.phi, ts.eta, tm.angles.theta);
+      if (td) d.true_g21_sweep_rotation_error_deg = RotationErrorDeg(td->R21, R21);
+      d.true_g21_sweep_score = ts.correlation;
+    }
+  } else {
+    d.step1_g21_rel_error = -1.0;
+  }
   if (r.align.ok) {
     d.chosen_eta_deg = RadToDeg(r.align.eta);
     d.chosen_score = r.align.correlation;
@@ -138,6 +206,64 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     }
     p.rm_precision = p.rm_matches ? static_cast<double>(p.rm_correct) / p.rm_matches : 0.0;
     if (o.diagnose) p.diag = Diagnose(r, R21, g1, g2, matcher.rm_align);
+    if (o.diagnose && p.diag.valid && has_dense) {
+      Correspondences correct, truepos, dense, fullres, jitter;
+      std::mt19937_64 jrng(o.seed * 7919ull + i);
+      const Mat3 G12t = CombinedTransform(R21, g1, g2).inverse();
+      int nclose = 0, closer_raw = 0, closer_true = 0;
+      std::normal_distribution<double> jn(0.0, 0.7);
+      auto truth_at = [&gt](const Vec2& uv1, Vec2* uv2) {
+        const int x = std::clamp(static_cast<int>(uv1.x()), 0, gt.width - 1);
+        const int y = std::clamp(static_cast<int>(uv1.y()), 0, gt.height - 1);
+        if (gt.at(x, y, 2) < 0.5f) return false;
+        *uv2 = Vec2(gt.at(x, y, 0), gt.at(x, y, 1)) + (uv1 - Vec2(x + 0.5, y + 0.5));
+        return true;
+      };
+      for (const PixelNormalCorr& c : r.corrs.pixel_normal) {
+        Vec2 t;
+        if (!truth_at(c.uv1, &t) || (c.uv2 - t).norm() > o.correct_px + 0.75) continue;
+        correct.pixel_normal.push_back(c);
+        PixelNormalCorr f = c;
+        f.n1 = BilinearNormal(v1.normals, c.uv1);
+        f.n2 = BilinearNormal(v2.normals, c.uv2);
+        if (f.n1.norm() > 0.5 && f.n2.norm() > 0.5) fullres.pixel_normal.push_back(f);
+        const Vec3 nt = BilinearNormal(v2.normals, t);
+        if (f.n1.norm() > 0.5 && f.n2.norm() > 0.5 && nt.norm() > 0.5) {
+          const Vec3 a = f.n1.normalized(), pr = (G12t * a).normalized();
+          ++nclose;
+          if (AngleBetween(f.n2.normalized(), a) < AngleBetween(nt.normalized(), a)) ++closer_raw;
+          if (AngleBetween(f.n2.normalized(), pr) < AngleBetween(nt.normalized(), pr)) ++closer_true;
+        }
+        PixelNormalCorr m = c;
+        m.uv2 = t;
+        m.n2 = BilinearNormal(v2.normals, t);
+        if (m.n2.norm() > 0.5) truepos.pixel_normal.push_back(m);
+        PixelNormalCorr jm = m;
+        jm.uv2 = t + Vec2(jn(jrng), jn(jrng));
+        jm.n2 = BilinearNormal(v2.normals, jm.uv2);
+        if (jm.n2.norm() > 0.5) jitter.pixel_normal.push_back(jm);
+      }
+      for (int y = 1; y < gt.height; y += 3) {
+        for (int x = 1; x < gt.width; x += 3) {
+          if (!(v1.mask.at(x, y) > 0.5f)) continue;
+          PixelNormalCorr m;
+          m.uv1 = Vec2(x + 0.5, y + 0.5);
+          if (!truth_at(m.uv1, &m.uv2)) continue;
+          m.n1 = Vec3(v1.normals.at(x, y, 0), v1.normals.at(x, y, 1), v1.normals.at(x, y, 2));
+          m.n2 = BilinearNormal(v2.normals, m.uv2);
+          if (m.n1.norm() > 0.5 && m.n2.norm() > 0.5) dense.pixel_normal.push_back(m);
+        }
+      }
+      OracleStep1(correct, R21, g1, g2, r, matcher, 0, &p.diag);
+      OracleStep1(truepos, R21, g1, g2, r, matcher, 1, &p.diag);
+      OracleStep1(dense, R21, g1, g2, r, matcher, 2, &p.diag);
+      OracleStep1(fullres, R21, g1, g2, r, matcher, 3, &p.diag);
+      OracleStep1(jitter, R21, g1, g2, r, matcher, 4, &p.diag);
+      if (nclose > 0) {
+        p.diag.closer_raw_fraction = static_cast<double>(closer_raw) / nclose;
+        p.diag.closer_true_fraction = static_cast<double>(closer_true) / nclose;
+      }
+    }
     if (o.solve) {
       // The matcher ran step 1 with o.solver (matcher.align_solver below): not repeated.
       const SolverReport s = r.step1.ok ? SolveFromStep1(r.corrs, r.step1, o.solver) : SolveRelativePose(r.corrs, o.solver);

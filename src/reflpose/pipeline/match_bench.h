@@ -40,6 +40,28 @@ struct MatchAlignDiagnostics {
   bool true_eta_plausible = false;   // step 1's G21 decomposes at the true eta within the GBR bounds
   double true_eta_score = -1;        // the score at the true eta with step 1's G21 (-1: implausible / none)
   double true_transfer_score = -1;   // the score of the true (g1, R21, g2)
+  // The sweep (1 deg, 0.1 deg) run on the true G21, (phi, theta): the rotation error at its eta
+  // (-1: no eta scored) and its score; tells the RM score's own error from step 1's.
+  double true_g21_sweep_rotation_error_deg = -1, true_g21_sweep_score = -1;
+  // Step 1 re-run on oracle rows (each: G21 relative error, (phi, theta) error, rotation error of
+  // the eta sweep on that model; -1 where step 1 or the sweep failed): [0] the correct matches as
+  // read, [1] those with the view-2 position moved onto the truth and n2 read there (bilinear, full
+  // resolution), [2] dense ground-truth rows (every 3rd visible view-1 pixel, n2 read at the truth).
+  // [3] the correct matches at their matched positions with n1 and n2 read from the full-resolution
+  // maps (bilinear) instead of the working-size crops.
+  // [4] the rows of [1] with the view-2 positions moved off the truth by iid N(0, 0.7^2) px per
+  // axis (the spread of the correct matches' errors) and n2 read there.
+  double oracle_g21_rel_error[5] = {-1, -1, -1, -1, -1}, oracle_angle_error_deg[5] = {-1, -1, -1, -1, -1},
+         oracle_sweep_rotation_error_deg[5] = {-1, -1, -1, -1, -1};
+  int oracle_rows[5] = {0, 0, 0, 0, 0};
+  // Of the correct matches, the share whose view-2 normal (as read, full resolution) is closer to
+  // n1 than the normal at the true position is (0.5 = no lean toward similar raw normals), and the
+  // same against Norm(G12_true n1), the normal the truth predicts.
+  double closer_raw_fraction = -1, closer_true_fraction = -1;
+  // Lean of step 1's G21 toward the identity: with G and the true T scaled to unit Frobenius norm
+  // (same sign), s = <G - T, I/sqrt(3) - T> / |I/sqrt(3) - T|^2 (0: none, 1: G = I).
+  double lean_toward_identity = 0;
+  Mat3 step1_g21 = Mat3::Zero(), true_g21 = Mat3::Zero(), oracle_g21[5] = {Mat3::Zero(), Mat3::Zero(), Mat3::Zero(), Mat3::Zero(), Mat3::Zero()};
   double refined_rotation_error_deg = -1;  // --refine-align: the refined transfer's rotation error (-1: not refined)
 };
 

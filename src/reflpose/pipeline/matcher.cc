@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 
@@ -104,6 +105,61 @@ SimilarityGate Step1Gate(const Step1Model& m, const FeatureMatrix& P1, const Cro
       }
     }
   };
+}
+
+// Moves every inlier's view-2 position (px2, uv2, n2 of its row) within the window to where the
+// row best fits model m: the smallest pixel^2 / tp^2 + (q12^2 + q21^2) / tn^2 (the exponent of
+// ScoreStep1) + |d|^2 / prior^2, among positions whose four bilinear neighbours are inside
+// view 2's mask. Returns the number of rows moved; *shift sums their displacements [crop px].
+int MovePositionsToModel(const Step1Model& m, const std::vector<char>& inliers, const Image& n2, const Image& mask2,
+                         const Crop& crop2, double window, double step, double tp, double tn, double prior,
+                         MatchResult* r, double* shift) {
+  const Mat3 G12 = m.G21.inverse();
+  const double ip = 1.0 / (tp * tp), in = 1.0 / (tn * tn), ipr = prior > 0 ? 1.0 / (prior * prior) : 0.0;
+  const int k = static_cast<int>(std::floor(window / step + 1e-9));
+  int moved = 0;
+  for (size_t i = 0; i < r->corrs.pixel_normal.size(); ++i) {
+    if (!inliers[i]) continue;
+    PixelNormalCorr& c = r->corrs.pixel_normal[i];
+    const Vec3 n1 = c.n1.normalized();
+    const Vec3 b = G12 * n1;
+    const Vec2 base = r->px2[i];
+    double best = std::numeric_limits<double>::infinity();
+    Vec2 best_p = base;
+    Vec3 best_n = c.n2;
+    for (int dy = -k; dy <= k; ++dy) {
+      for (int dx = -k; dx <= k; ++dx) {
+        const Vec2 p = base + Vec2(dx * step, dy * step);
+        float mk[1], nv[3];
+        Bilinear(mask2, p.x(), p.y(), mk);
+        if (!(mk[0] > 0.999f)) continue;
+        Bilinear(n2, p.x(), p.y(), nv);
+        const Vec3 v = Vec3(nv[0], nv[1], nv[2]);
+        if (v.norm() < 1e-6) continue;
+        const Vec3 u = v.normalized();
+        const Vec3 a = m.G21 * u;
+        if (!(a.z() < 0.0 && b.z() < 0.0)) continue;
+        const double px = PixelResidual(c.uv1, crop2.ToInput(p), m.angles.phi, m.angles.theta, m.offset);
+        const double q12 = std::atan2(n1.cross(a).norm(), n1.dot(a));
+        const double q21 = std::atan2(u.cross(b).norm(), u.dot(b));
+        const double d2 = (p - base).squaredNorm();
+        const double cost = px * px * ip + (q12 * q12 + q21 * q21) * in + d2 * ipr;
+        if (cost < best) {
+          best = cost;
+          best_p = p;
+          best_n = u;
+        }
+      }
+    }
+    if ((best_p - base).squaredNorm() > 0.0) {
+      ++moved;
+      *shift += (best_p - base).norm();
+      r->px2[i] = best_p;
+      c.uv2 = crop2.ToInput(best_p);
+      c.n2 = best_n;
+    }
+  }
+  return moved;
 }
 
 }  // namespace
@@ -267,6 +323,20 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     const std::string bad = o.align_solver.Check();
     if (!bad.empty()) throw std::invalid_argument("invalid solver options: " + bad);
     r.step1 = RunStep1(UnitRows(r.corrs), o.align_solver.step1);
+    for (int round = 0; round < o.position_rounds && r.step1.ok; ++round) {
+      const double tp = o.align_solver.step1.pixel_threshold_px, tn = DegToRad(o.align_solver.step1.normal_threshold_deg);
+      MatchResult moved = r;
+      double shift = 0.0;
+      const int n = MovePositionsToModel(r.step1.model, r.step1.inliers, c2.normals, c2.mask, r.crop2, o.position_window,
+                                         o.position_step, tp, tn, o.position_prior_px, &moved, &shift);
+      Step1Result s1 = RunStep1(UnitRows(moved.corrs), o.align_solver.step1);
+      if (!s1.ok) break;
+      r.corrs.pixel_normal = std::move(moved.corrs.pixel_normal);
+      r.px2 = std::move(moved.px2);
+      r.step1 = std::move(s1);
+      r.positions_moved = n;
+      r.position_shift_px = n > 0 ? shift / n : 0.0;
+    }
     if (o.guided && r.step1.ok) {
       const double tp = o.guided_pixel_px > 0 ? o.guided_pixel_px : o.align_solver.step1.pixel_threshold_px;
       const double tn = DegToRad(o.guided_normal_deg > 0 ? o.guided_normal_deg : o.align_solver.step1.normal_threshold_deg);

@@ -62,6 +62,15 @@ struct MatchPipelineOptions {
   int guided_rounds = 1;          // re-matching rounds (each from the previous round's step 1)
   double guided_pixel_px = 0.0;   // gate T_I [input px]; 0 = step 1's pixel threshold
   double guided_normal_deg = 0.0; // gate T_N [deg]; 0 = step 1's normal threshold
+  // Position refinement: after step 1 on the normal-map rows, every step-1 inlier's view-2
+  // position moves, within +-position_window crop px on a position_step grid (bilinear,
+  // renormalised normals, inside the mask), to where the row best fits step 1's model (the
+  // exponent of step 1's soft score, plus |d|^2 / position_prior_px^2 when that is > 0);
+  // step 1 is then re-run on the moved rows. position_rounds times; 0 = off.
+  int position_rounds = 0;
+  double position_window = 2.0;    // [crop px]
+  double position_step = 0.25;     // [crop px]
+  double position_prior_px = 0.0;  // [crop px]; 0 = no displacement prior
   std::vector<double> normal_scales = {1.0};  // test-time scale averaging of normal features
   float rm_min_confidence = 0.3f;  // RM texels matched (confidence of the estimate)
   RmEstimateOptions rm;          // RM estimation (reflection layout, 128)
@@ -80,6 +89,8 @@ struct MatchResult {
   std::vector<Vec2> rm_px1, rm_px2;       // matched RM texels (x = column + 0.5, y = row + 0.5; per reflection row)
   std::string note;                       // e.g. why there are no reflection rows
   int unguided_rows = 0;                  // normal-map rows before guided re-matching
+  int positions_moved = 0;                // position refinement: rows moved in the last round
+  double position_shift_px = 0.0;         // position refinement: their mean total shift [crop px]
   bool guided = false;                    // the rows come from guided re-matching
   Step1Model guided_gate;                 // guided: the step-1 model whose gate the final rows passed
   RmAlignResult align;                    // rm_matcher "align": the sweep's result (ok = false otherwise)

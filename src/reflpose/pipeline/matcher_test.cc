@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -12,6 +13,12 @@
 #include "reflpose/pipeline/match_bench.h"
 #include "reflpose/nn/feature_net.h"
 #include "reflpose/solver/scores.h"
+#include <nlohmann/json.hpp>
+#ifdef REFLPOSE_HAVE_RENDER
+#include "reflpose/render/pair_io.h"
+#include "reflpose/render/renderer.h"
+#include "reflpose/render/scene_spec.h"
+#endif
 
 namespace reflpose {
 namespace {
@@ -185,6 +192,88 @@ TEST(MatchBench, StepOneInliersAreASubsetOfTheMatchesAndCountedAgainstTheTruth) 
   o.matcher.rm_matcher = "none";
   EXPECT_EQ(RunMatchBench(dir.string(), o)[0].verified, -1);
   std::filesystem::remove_all(dir);
+}
+
+#ifdef REFLPOSE_HAVE_RENDER
+TEST(MatchBench, DiagnosisFitsStepOneOnOracleRowsFromTheTruth) {
+  // A rendered pair (a bumpy torus, out-of-plane rotation so that G21 is not degenerate), random
+  // GBRs on both views and no noise: step 1 on the dense ground-truth rows must recover the true
+  // G21 closely (it reads the distorted normals at the true positions), and the oracle rows are
+  // counted from the truth (the matches here are few and mostly wrong: a synthetic scene).
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("reflpose_match_bench_diag_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir / "000000");
+  const nlohmann::json spec = {
+      {"resolution", 128},
+      {"R1", {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}},
+      {"euler_zxz_deg", {20, 25, -10}},
+      {"shape", {{"primitive", "torus"}, {"size", {1.0, 0.86, 0.75}}, {"minor_radius", 0.43}, {"resolution", 64}, {"seed", 7},
+                 {"rotation", {{0.4964524, 0.6767553, 0.5436335}, {-0.8666600, 0.3508119, 0.3547272}, {0.0493504, -0.6472506, 0.7606782}}},
+                 {"bumps", {{"count", 5}, {"amplitude", 0.08}, {"width", 0.16}}}}},
+      {"environment", {{"procedural", "sky"}, {"seed", 3}, {"width", 128}}},
+      {"material", {{"type", "conductor"}, {"color", {0.9, 0.7, 0.5}}, {"roughness", 0.2}}},
+      {"options", {{"supersampling", 1}, {"rm_resolution", 32}, {"rm_brdf_samples", 8}, {"rm_env_samples", 8}}}};
+  const Scene scene = SceneFromSpec(spec, SpecContext{});
+  WritePairDirectory((dir / "000000").string(), scene, RenderPair(scene));
+  MatchBenchOptions o;
+  o.matcher.normal_model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
+  o.matcher.threads = 1;
+  o.matcher.rm_align.refine = false;
+  o.noise_deg = 0.0;
+  o.diagnose = true;
+  const std::vector<MatchBenchPair> res = RunMatchBench(dir.string(), o);
+  std::filesystem::remove_all(dir);
+  ASSERT_EQ(res.size(), 1u);
+  const MatchAlignDiagnostics& d = res[0].diag;
+  ASSERT_TRUE(d.valid) << res[0].matches << " matches: " << res[0].match_note;
+  EXPECT_GE(d.step1_g21_rel_error, 0.0);
+  EXPECT_EQ(d.oracle_rows[0], d.oracle_rows[3]);     // the correct matches, read two ways
+  EXPECT_LE(d.oracle_rows[0], res[0].correct);
+  EXPECT_LE(d.oracle_rows[1], d.oracle_rows[0]);     // of those, with a normal at the truth
+  EXPECT_GT(d.oracle_rows[2], 200);                  // every 3rd co-visible pixel
+  ASSERT_GE(d.oracle_g21_rel_error[2], 0.0);
+  EXPECT_LT(d.oracle_g21_rel_error[2], 0.02);        // exact normals at exact positions
+  EXPECT_LT(d.oracle_angle_error_deg[2], 0.5);
+  EXPECT_GT(d.step1_g21_rel_error, 5.0 * d.oracle_g21_rel_error[2]);  // the wrong matches' model is far worse
+  EXPECT_LE(d.closer_raw_fraction, 1.0);
+  EXPECT_TRUE(std::isfinite(d.lean_toward_identity));
+  std::printf("[diagnose] step 1 G21 rel error %.3f; dense oracle %.4f (%.2f deg); true positions %.4f; correct as read %.4f\n",
+              d.step1_g21_rel_error, d.oracle_g21_rel_error[2], d.oracle_angle_error_deg[2], d.oracle_g21_rel_error[1],
+              d.oracle_g21_rel_error[0]);
+}
+#endif  // REFLPOSE_HAVE_RENDER
+
+TEST_F(Matcher, PositionRefinementMovesInliersTowardTheTruth) {
+  // The second view shifted by a fraction of a pixel (R21 = I): matches land on crop pixel
+  // centres, up to half a pixel off. Moving each inlier to where its normal fits step 1's model
+  // (here G21 = I: where n2 = n1) brings the view-2 positions closer to the truth x1 + shift.
+  const double dx = 6.4, dy = -2.7;
+  const ViewInput v1 = Blob(160, 160, 80, 80, 60), v2 = Blob(170, 160, 80 + dx, 80 + dy, 60);
+  MatchPipelineOptions o;
+  o.normal_model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
+  o.threads = 1;
+  o.rm_align.refine = false;
+  auto mean_error = [&](const MatchResult& r) {
+    double e = 0.0;
+    int n = 0;
+    for (size_t i = 0; i < r.corrs.pixel_normal.size(); ++i) {
+      if (!r.step1.inliers[i]) continue;
+      const PixelNormalCorr& c = r.corrs.pixel_normal[i];
+      e += (c.uv2 - c.uv1 - Vec2(dx, dy)).norm();
+      ++n;
+    }
+    return n ? e / n : 1e9;
+  };
+  const MatchResult plain = MatchViews(v1, v2, o);
+  ASSERT_TRUE(plain.step1.ok);
+  o.position_rounds = 2;
+  const MatchResult moved = MatchViews(v1, v2, o);
+  ASSERT_TRUE(moved.step1.ok);
+  EXPECT_GT(moved.positions_moved, 50);
+  EXPECT_GT(moved.position_shift_px, 0.05);
+  EXPECT_LE(moved.position_shift_px, 2.0 * std::sqrt(2.0) * o.position_window);  // two rounds within the window
+  const double before = mean_error(plain), after = mean_error(moved);
+  EXPECT_LT(after, 0.95 * before) << "mean view-2 position error of the inliers " << before << " -> " << after << " px";
 }
 
 TEST_F(Matcher, BadInputs) {
