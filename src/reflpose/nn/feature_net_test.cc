@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "reflpose/nn/feature_extractor.h"
+#include "reflpose/nn/contrastive.h"
 #include "reflpose/nn/feature_training.h"
 
 namespace reflpose {
@@ -68,6 +69,27 @@ TEST(FeatureExtractor, ScaleAveragingKeepsShapeAndUnitNorm) {
   EXPECT_THROW(ex->Extract(Image(64, 64, 3), mask, &px), std::runtime_error);  // too few channels
   std::filesystem::remove(path);
   std::filesystem::remove(path + ".json");
+}
+
+TEST(FeatureTraining, LocalNegativeLossRewardsAPeakAtTheTruePosition) {
+  // Three queries at distinct pixel centres of a 4-channel 16 x 16 map; radius 2 has 12 offsets.
+  const torch::Tensor uv = torch::tensor({3.5f, 4.5f, 10.5f, 7.5f, 6.5f, 12.5f}).view({3, 2});
+  const torch::Tensor q = torch::eye(4).narrow(0, 0, 3);  // unit queries, one channel each
+  // A constant map: every candidate scores the same, loss = log(13).
+  const torch::Tensor flat = torch::full({4, 16, 16}, 0.5f);
+  EXPECT_NEAR(LocalNegativeLoss(q, flat, uv, 2, 0.1).item<double>(), std::log(13.0), 1e-5);
+  // Each query's feature only at its own true pixel: logits 10 against 0, loss log(1 + 12 e^-10).
+  torch::Tensor peak = torch::zeros({4, 16, 16});
+  peak.index_put_({0, 4, 3}, 1.0f);
+  peak.index_put_({1, 7, 10}, 1.0f);
+  peak.index_put_({2, 12, 6}, 1.0f);
+  EXPECT_NEAR(LocalNegativeLoss(q, peak, uv, 2, 0.1).item<double>(), std::log1p(12.0 * std::exp(-10.0)), 1e-5);
+  // The same peaks one pixel to the right of the truth: a neighbour wins, the loss is large.
+  torch::Tensor off = torch::zeros({4, 16, 16});
+  off.index_put_({0, 4, 4}, 1.0f);
+  off.index_put_({1, 7, 11}, 1.0f);
+  off.index_put_({2, 12, 7}, 1.0f);
+  EXPECT_GT(LocalNegativeLoss(q, off, uv, 2, 0.1).item<double>(), 9.0);
 }
 
 TEST(FeatureNet, LoadErrors) {

@@ -1,5 +1,7 @@
 #include "reflpose/nn/feature_training.h"
 
+#include "reflpose/nn/contrastive.h"
+
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -244,6 +246,8 @@ double PrecisionAt3px(FeatureNet& net, const std::vector<PairTensors>& pairs, co
 std::string FeatureTrainOptions::Check() const {
   if (steps < 1 || batch_pairs < 1 || corrs_per_pair < 16) return "steps >= 1, batch_pairs >= 1, corrs_per_pair >= 16";
   if (!(learning_rate > 0) || !(temperature > 0)) return "learning_rate and temperature must be > 0";
+  if (!(local_negative_weight >= 0.0)) return "local_negative_weight must be >= 0";
+  if (local_negative_radius < 1) return "local_negative_radius must be >= 1";
   if (!(scale_min > 0 && scale_min <= scale_max)) return "need 0 < scale_min <= scale_max";
   if (threads < 1) return "threads must be >= 1";
   return "";
@@ -299,7 +303,13 @@ FeatureTrainReport TrainLoop(int in_channels, const std::function<Sample(std::mt
     torch::Tensor loss = torch::zeros({});
     const int64_t b = static_cast<int64_t>(batch.size());
     for (int64_t i = 0; i < b; ++i) {
-      loss = loss + InfoNce(SampleFeatures(f[i], batch[i].uv1), SampleFeatures(f[b + i], batch[i].uv2), o.temperature);
+      const torch::Tensor q1 = SampleFeatures(f[i], batch[i].uv1), q2 = SampleFeatures(f[b + i], batch[i].uv2);
+      loss = loss + InfoNce(q1, q2, o.temperature);
+      if (o.local_negative_weight > 0.0) {
+        loss = loss + o.local_negative_weight * 0.5 *
+                          (LocalNegativeLoss(q1, f[b + i], batch[i].uv2, o.local_negative_radius, o.temperature) +
+                           LocalNegativeLoss(q2, f[i], batch[i].uv1, o.local_negative_radius, o.temperature));
+      }
     }
     loss = loss / static_cast<double>(b);
     opt.zero_grad();
@@ -395,6 +405,22 @@ double FeaturePrecisionFromSampler(const std::string& model_path, size_t count, 
   torch::set_num_threads(threads);
   FeatureNet net = LoadFeatureNet(model_path);
   return SamplerPrecision(net, count, sample, net->options().in_channels, radius_px, seed);
+}
+
+torch::Tensor SampleFeatureMap(const torch::Tensor& f, const torch::Tensor& uv) { return SampleFeatures(f, uv); }
+
+torch::Tensor LocalNegativeLoss(const torch::Tensor& q, const torch::Tensor& f, const torch::Tensor& uv, int radius,
+                                double temperature) {
+  std::vector<float> off;
+  for (int dy = -radius; dy <= radius; ++dy)
+    for (int dx = -radius; dx <= radius; ++dx)
+      if ((dx || dy) && dx * dx + dy * dy <= radius * radius) { off.push_back(dx); off.push_back(dy); }
+  const int64_t k = static_cast<int64_t>(off.size() / 2), n = uv.size(0);
+  const torch::Tensor o = torch::tensor(off).view({1, k, 2});
+  const torch::Tensor pos = torch::cat({uv.unsqueeze(1), uv.unsqueeze(1) + o}, 1).view({-1, 2});  // N (k + 1) x 2
+  const torch::Tensor fs = SampleFeatureMap(f, pos).view({n, k + 1, -1});                            // N x (k + 1) x D
+  const torch::Tensor logits = (fs * q.unsqueeze(1)).sum(2) / temperature;                          // N x (k + 1)
+  return F::cross_entropy(logits, torch::zeros({n}, torch::kLong));
 }
 
 }  // namespace reflpose

@@ -41,6 +41,13 @@ struct FeatureTrainOptions {
   int corrs_per_pair = 256;          // correspondences per pair in the InfoNCE matrix
   double learning_rate = 1e-3;       // Adam (REFERENCE: 1e-3)
   double temperature = 0.1;          // InfoNCE temperature (REFERENCE: 0.1)
+  // Localisation term: for each correspondence the features at the integer offsets within
+  // local_negative_radius px of its true position in the other view (both directions) join its
+  // positive as negatives (cross-entropy, target the true position), weighted by
+  // local_negative_weight. The plain InfoNCE's negatives are the other correspondences, far away
+  // on the object: it never asks for a peak at the right pixel (docs/matching.md). 0 = off.
+  double local_negative_weight = 0.0;
+  int local_negative_radius = 2;     // [px]
   bool gbr_augmentation = true;      // distort each view's normals by a random GBR
   double gbr_sigma = 0.5;            // mu, nu ~ gbr_sigma N(0, 1)
   double log_lambda_sigma = 0.5;     // lambda = exp(log_lambda_sigma N(0, 1))

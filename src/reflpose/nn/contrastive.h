@@ -1,0 +1,18 @@
+// Contrastive losses of the feature training (nn/feature_training.cc), exposed for tests.
+#pragma once
+
+#include <torch/torch.h>
+
+namespace reflpose {
+
+// Bilinear features of a D x H x W map at pixel positions (N x 2, [px], centres at +0.5) -> N x D
+// (border padding).
+torch::Tensor SampleFeatureMap(const torch::Tensor& f, const torch::Tensor& uv);
+
+// Localisation loss of queries q (N x D) against the other view's feature map f (D x H x W): the
+// logits of the true positions uv (N x 2) and of uv + every integer offset o with 0 < |o| <= radius,
+// cross-entropy with the true position as the target. log(1 + #offsets) for a constant map.
+torch::Tensor LocalNegativeLoss(const torch::Tensor& q, const torch::Tensor& f, const torch::Tensor& uv, int radius,
+                                double temperature);
+
+}  // namespace reflpose
