@@ -43,17 +43,9 @@ double AngleErrorDeg(const Step1Model& m, const Mat3& R21) {
 }
 
 Vec3 BilinearNormal(const Image& n, const Vec2& p) {
-  const int x0 = static_cast<int>(std::floor(p.x() - 0.5)), y0 = static_cast<int>(std::floor(p.y() - 0.5));
-  const double fx = p.x() - 0.5 - x0, fy = p.y() - 0.5 - y0;
-  Vec3 v = Vec3::Zero();
-  for (int dy = 0; dy <= 1; ++dy) {
-    for (int dx = 0; dx <= 1; ++dx) {
-      const int xx = std::clamp(x0 + dx, 0, n.width - 1), yy = std::clamp(y0 + dy, 0, n.height - 1);
-      const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
-      v += w * Vec3(n.at(xx, yy, 0), n.at(xx, yy, 1), n.at(xx, yy, 2));
-    }
-  }
-  return v;
+  float v[3];
+  SampleBilinear(n, p.x(), p.y(), v);
+  return Vec3(v[0], v[1], v[2]);
 }
 
 // Step 1 on oracle rows, k-th slot of d (MatchAlignDiagnostics::oracle_*).

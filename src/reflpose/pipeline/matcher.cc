@@ -11,6 +11,7 @@
 #include "reflpose/core/rm_layout.h"
 #include "reflpose/core/rotation.h"
 #include "reflpose/nn/feature_extractor.h"
+#include "reflpose/solver/scores.h"
 #include "reflpose/solver/step1.h"
 #include "reflpose/pipeline/rm_align.h"
 #include "reflpose/solver/two_step.h"
@@ -21,21 +22,6 @@ namespace {
 
 double Since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
-
-// Bilinear sample with zero outside.
-void Bilinear(const Image& im, double x, double y, float* out) {
-  const int x0 = static_cast<int>(std::floor(x - 0.5)), y0 = static_cast<int>(std::floor(y - 0.5));
-  const double fx = x - 0.5 - x0, fy = y - 0.5 - y0;
-  for (int c = 0; c < im.channels; ++c) out[c] = 0.0f;
-  for (int dy = 0; dy <= 1; ++dy) {
-    for (int dx = 0; dx <= 1; ++dx) {
-      const int xx = x0 + dx, yy = y0 + dy;
-      if (xx < 0 || yy < 0 || xx >= im.width || yy >= im.height) continue;
-      const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
-      for (int c = 0; c < im.channels; ++c) out[c] += static_cast<float>(w * im.at(xx, yy, c));
-    }
-  }
 }
 
 // Normal at a crop position (pixel centres at +0.5).
@@ -107,23 +93,23 @@ SimilarityGate Step1Gate(const Step1Model& m, const FeatureMatrix& P1, const Cro
   };
 }
 
-// Moves every inlier's view-2 position (px2, uv2, n2 of its row) within the window to where the
-// row best fits model m: the smallest pixel^2 / tp^2 + (q12^2 + q21^2) / tn^2 (the exponent of
-// ScoreStep1) + |d|^2 / prior^2, among positions whose four bilinear neighbours are inside
+// Moves every inlier's view-2 position (px2[i] and uv2, n2 of its row) within the window to where
+// the row best fits model m: the smallest pixel^2 / tp^2 + (q12^2 + q21^2) / tn^2 (the exponent of
+// ScoreStep1) + |d|^2 / prior^2, among facing positions whose four bilinear neighbours are inside
 // view 2's mask. Returns the number of rows moved; *shift sums their displacements [crop px].
 int MovePositionsToModel(const Step1Model& m, const std::vector<char>& inliers, const Image& n2, const Image& mask2,
                          const Crop& crop2, double window, double step, double tp, double tn, double prior,
-                         MatchResult* r, double* shift) {
+                         Correspondences* corrs, std::vector<Vec2>* px2, double* shift) {
   const Mat3 G12 = m.G21.inverse();
   const double ip = 1.0 / (tp * tp), in = 1.0 / (tn * tn), ipr = prior > 0 ? 1.0 / (prior * prior) : 0.0;
   const int k = static_cast<int>(std::floor(window / step + 1e-9));
   int moved = 0;
-  for (size_t i = 0; i < r->corrs.pixel_normal.size(); ++i) {
+  for (size_t i = 0; i < corrs->pixel_normal.size(); ++i) {
     if (!inliers[i]) continue;
-    PixelNormalCorr& c = r->corrs.pixel_normal[i];
-    const Vec3 n1 = c.n1.normalized();
-    const Vec3 b = G12 * n1;
-    const Vec2 base = r->px2[i];
+    PixelNormalCorr& c = corrs->pixel_normal[i];
+    PixelNormalCorr cand = c;
+    cand.n1.normalize();
+    const Vec2 base = (*px2)[i];
     double best = std::numeric_limits<double>::infinity();
     Vec2 best_p = base;
     Vec3 best_n = c.n2;
@@ -131,30 +117,28 @@ int MovePositionsToModel(const Step1Model& m, const std::vector<char>& inliers, 
       for (int dx = -k; dx <= k; ++dx) {
         const Vec2 p = base + Vec2(dx * step, dy * step);
         float mk[1], nv[3];
-        Bilinear(mask2, p.x(), p.y(), mk);
+        SampleBilinear(mask2, p.x(), p.y(), mk);
         if (!(mk[0] > 0.999f)) continue;
-        Bilinear(n2, p.x(), p.y(), nv);
-        const Vec3 v = Vec3(nv[0], nv[1], nv[2]);
+        SampleBilinear(n2, p.x(), p.y(), nv);
+        const Vec3 v(nv[0], nv[1], nv[2]);
         if (v.norm() < 1e-6) continue;
-        const Vec3 u = v.normalized();
-        const Vec3 a = m.G21 * u;
-        if (!(a.z() < 0.0 && b.z() < 0.0)) continue;
-        const double px = PixelResidual(c.uv1, crop2.ToInput(p), m.angles.phi, m.angles.theta, m.offset);
-        const double q12 = std::atan2(n1.cross(a).norm(), n1.dot(a));
-        const double q21 = std::atan2(u.cross(b).norm(), u.dot(b));
-        const double d2 = (p - base).squaredNorm();
-        const double cost = px * px * ip + (q12 * q12 + q21 * q21) * in + d2 * ipr;
+        cand.uv2 = crop2.ToInput(p);
+        cand.n2 = v.normalized();
+        const PixelNormalError e = EvaluatePixelNormal(cand, m, G12);
+        if (!e.facing) continue;
+        const double cost = e.pixel_px * e.pixel_px * ip + (e.q12_rad * e.q12_rad + e.q21_rad * e.q21_rad) * in +
+                            (p - base).squaredNorm() * ipr;
         if (cost < best) {
           best = cost;
           best_p = p;
-          best_n = u;
+          best_n = cand.n2;
         }
       }
     }
     if ((best_p - base).squaredNorm() > 0.0) {
       ++moved;
       *shift += (best_p - base).norm();
-      r->px2[i] = best_p;
+      (*px2)[i] = best_p;
       c.uv2 = crop2.ToInput(best_p);
       c.n2 = best_n;
     }
@@ -163,6 +147,20 @@ int MovePositionsToModel(const Step1Model& m, const std::vector<char>& inliers, 
 }
 
 }  // namespace
+
+void SampleBilinear(const Image& im, double x, double y, float* out) {
+  const int x0 = static_cast<int>(std::floor(x - 0.5)), y0 = static_cast<int>(std::floor(y - 0.5));
+  const double fx = x - 0.5 - x0, fy = y - 0.5 - y0;
+  for (int c = 0; c < im.channels; ++c) out[c] = 0.0f;
+  for (int dy = 0; dy <= 1; ++dy) {
+    for (int dx = 0; dx <= 1; ++dx) {
+      const int xx = x0 + dx, yy = y0 + dy;
+      if (xx < 0 || yy < 0 || xx >= im.width || yy >= im.height) continue;
+      const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
+      for (int c = 0; c < im.channels; ++c) out[c] += static_cast<float>(w * im.at(xx, yy, c));
+    }
+  }
+}
 
 MatchPipelineOptions::MatchPipelineOptions() {
   normal_match.filter = MatchFilter::kCandidateSpread;
@@ -235,12 +233,12 @@ ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop) {
     for (int x = 0; x < size; ++x) {
       const Vec2 p = crop->ToInput(Vec2(x + 0.5, y + 0.5));
       float m[1], c[4], n[4];
-      Bilinear(v.mask, p.x(), p.y(), m);
+      SampleBilinear(v.mask, p.x(), p.y(), m);
       if (!(m[0] > 0.5f)) continue;
-      Bilinear(v.image, p.x(), p.y(), c);
+      SampleBilinear(v.image, p.x(), p.y(), c);
       Vec3 nn(0.0, 0.0, -1.0);
       if (normals) {
-        Bilinear(v.normals, p.x(), p.y(), n);
+        SampleBilinear(v.normals, p.x(), p.y(), n);
         nn = Vec3(n[0], n[1], n[2]);
         if (nn.norm() < 1e-6) continue;
         nn.normalize();
@@ -325,14 +323,15 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     r.step1 = RunStep1(UnitRows(r.corrs), o.align_solver.step1);
     for (int round = 0; round < o.position_rounds && r.step1.ok; ++round) {
       const double tp = o.align_solver.step1.pixel_threshold_px, tn = DegToRad(o.align_solver.step1.normal_threshold_deg);
-      MatchResult moved = r;
+      Correspondences moved = r.corrs;
+      std::vector<Vec2> moved_px2 = r.px2;
       double shift = 0.0;
       const int n = MovePositionsToModel(r.step1.model, r.step1.inliers, c2.normals, c2.mask, r.crop2, o.position_window,
-                                         o.position_step, tp, tn, o.position_prior_px, &moved, &shift);
-      Step1Result s1 = RunStep1(UnitRows(moved.corrs), o.align_solver.step1);
+                                         o.position_step, tp, tn, o.position_prior_px, &moved, &moved_px2, &shift);
+      Step1Result s1 = RunStep1(UnitRows(moved), o.align_solver.step1);
       if (!s1.ok) break;
-      r.corrs.pixel_normal = std::move(moved.corrs.pixel_normal);
-      r.px2 = std::move(moved.px2);
+      r.corrs.pixel_normal = std::move(moved.pixel_normal);
+      r.px2 = std::move(moved_px2);
       r.step1 = std::move(s1);
       r.positions_moved = n;
       r.position_shift_px = n > 0 ? shift / n : 0.0;

@@ -106,6 +106,10 @@ struct MatchResult {
 void ValidateViewInput(const ViewInput& v, const std::string& name, int min_mask_pixels,
                        bool require_normals = true);
 
+// Bilinear sample of im at (x, y) [px, pixel centres at +0.5] into out[0 .. channels); zero
+// outside the image.
+void SampleBilinear(const Image& im, double x, double y, float* out);
+
 // Crops and resamples a view (bilinear; normals renormalised; mask thresholded at 0.5). An
 // empty normal map stays empty.
 ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop);
