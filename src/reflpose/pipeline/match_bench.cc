@@ -48,6 +48,17 @@ Vec3 BilinearNormal(const Image& n, const Vec2& p) {
   return Vec3(v[0], v[1], v[2]);
 }
 
+// The eta sweep on step-1 model m: the rotation error [deg] of its decomposition at the best eta
+// (-1 when the sweep or the decomposition fails); *score gets the sweep's score when it ran.
+double SweepRotationErrorDeg(const Step1Model& m, const MatchResult& r, const RmAlignOptions& ao, const Mat3& R21,
+                             double* score = nullptr) {
+  const RmAlignResult ts = AlignRmsOverEta(m, r.rm1, r.rm2, ao);
+  if (!ts.ok) return -1.0;
+  if (score) *score = ts.correlation;
+  const auto td = DecomposeG21(m.G21, m.angles.phi, ts.eta, m.angles.theta);
+  return td ? RotationErrorDeg(td->R21, R21) : -1.0;
+}
+
 // Step 1 on oracle rows, k-th slot of d (MatchAlignDiagnostics::oracle_*).
 void OracleStep1(const Correspondences& rows, const Mat3& R21, const Gbr& g1, const Gbr& g2, const MatchResult& r,
                  const MatchPipelineOptions& mo, int k, MatchAlignDiagnostics* d) {
@@ -66,10 +77,7 @@ void OracleStep1(const Correspondences& rows, const Mat3& R21, const Gbr& g1, co
   d->oracle_g21_rel_error[k] = (s1.model.G21 - G21_true).norm() / G21_true.norm();
   d->oracle_g21[k] = s1.model.G21;
   d->oracle_angle_error_deg[k] = AngleErrorDeg(s1.model, R21);
-  const RmAlignResult ts = AlignRmsOverEta(s1.model, r.rm1, r.rm2, mo.rm_align);
-  if (!ts.ok) return;
-  const auto td = DecomposeG21(s1.model.G21, s1.model.angles.phi, ts.eta, s1.model.angles.theta);
-  if (td) d->oracle_sweep_rotation_error_deg[k] = RotationErrorDeg(td->R21, R21);
+  d->oracle_sweep_rotation_error_deg[k] = SweepRotationErrorDeg(s1.model, r, mo.rm_align, R21);
 }
 
 MatchAlignDiagnostics Diagnose(const MatchResult& r, const Mat3& R21, const Gbr& g1, const Gbr& g2,
@@ -109,12 +117,7 @@ MatchAlignDiagnostics Diagnose(const MatchResult& r, const Mat3& R21, const Gbr&
     Step1Model tm;
     tm.G21 = G21_true;
     tm.angles = pt;
-    const RmAlignResult ts = AlignRmsOverEta(tm, r.rm1, r.rm2, ao);
-    if (ts.ok) {
-      const auto td = DecomposeG21(tm.G21, tm.angles.phi, ts.eta, tm.angles.theta);
-      if (td) d.true_g21_sweep_rotation_error_deg = RotationErrorDeg(td->R21, R21);
-      d.true_g21_sweep_score = ts.correlation;
-    }
+    d.true_g21_sweep_rotation_error_deg = SweepRotationErrorDeg(tm, r, ao, R21, &d.true_g21_sweep_score);
   } else {
     d.step1_g21_rel_error = -1.0;
   }
