@@ -19,6 +19,9 @@ run() { local name=$1; shift; echo "== $name: $*"; $B "$@" --out "$OUT/$name.jso
 # of step 1 and the alignment against the truth; then the eta sweep alone (the earlier default).
 run test_gbr_s095_solve --pairs "$TEST" --model "$M" --solve --diagnose
 run test_gbr_s095_sweep_solve --pairs "$TEST" --model "$M" --solve --diagnose --no-refine-align
+# Step 1 without the rows' depths (the default before depth, with its refinement weight 1)
+run test_gbr_s095_nodepth_solve --pairs "$TEST" --model "$M" --solve --no-step1-depth --refine-pixel-weight 1
+run test_gbr_s095_nodepth_sweep_solve --pairs "$TEST" --model "$M" --solve --no-step1-depth --no-refine-align
 run test_gbr_s099_solve --pairs "$TEST" --model "$M" --spread-fraction 0.99 --solve
 run test_gbr_s095_scales --pairs "$TEST" --model "$M" --scales 0.8,1,1.25 --rm-matcher none
 run test_nodistort_s095 --pairs "$TEST" --model "$M" --no-distort --rm-matcher none
@@ -41,6 +44,7 @@ fi
 if [ -d "$DEV" ]; then
   run dev_gbr_s095_solve --pairs "$DEV" --model "$M" --solve --diagnose
   run dev_gbr_s095_sweep_solve --pairs "$DEV" --model "$M" --solve --diagnose --no-refine-align
+  run dev_gbr_s095_nodepth_solve --pairs "$DEV" --model "$M" --solve --no-step1-depth --refine-pixel-weight 1
   run dev_gbr_s099_solve --pairs "$DEV" --model "$M" --spread-fraction 0.99 --solve
   run dev_guided --pairs "$DEV" --model "$M" --solve --guided
 fi

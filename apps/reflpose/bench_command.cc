@@ -113,6 +113,8 @@ struct BenchMatchArgs {
   double position_window = MatchPipelineOptions{}.position_window, position_prior = MatchPipelineOptions{}.position_prior_px;
   uint64_t seed = 1;
   bool no_distort = false, no_mutual = false, force = false, solve = false, guided = false, diagnose = false, no_refine_align = false;
+  bool no_step1_depth = false;
+  double depth_threshold = Step1Options{}.depth_threshold_px, depth_weight = Step1Options{}.depth_weight;
   double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0, refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
   std::vector<double> refine_etas = RmAlignOptions{}.refine_identity_etas_deg;
   int refine_starts = RmAlignOptions{}.refine_starts, refine_evals = RmAlignOptions{}.refine_max_evals,
@@ -139,7 +141,7 @@ double Quantile(std::vector<double> v, double q) {
 // --diagnose: where step 1 loses its accuracy (docs/matching.md, "What limits step 1's G21").
 void PrintDiagnosisSummary(const std::vector<MatchBenchPair>& res, nlohmann::json* j) {
   std::vector<double> ang, g21, lean, truesweep, closer;
-  std::vector<double> og[5], oa[5], os[5];
+  std::vector<double> og[MatchAlignDiagnostics::kOracles], oa[MatchAlignDiagnostics::kOracles], os[MatchAlignDiagnostics::kOracles];
   for (const MatchBenchPair& p : res) {
     const MatchAlignDiagnostics& d = p.diag;
     if (!d.valid) continue;
@@ -148,7 +150,7 @@ void PrintDiagnosisSummary(const std::vector<MatchBenchPair>& res, nlohmann::jso
     lean.push_back(d.lean_toward_identity);
     truesweep.push_back(d.true_g21_sweep_rotation_error_deg >= 0 ? d.true_g21_sweep_rotation_error_deg : 1e9);
     if (d.closer_raw_fraction >= 0) closer.push_back(d.closer_raw_fraction);
-    for (int k = 0; k < 5; ++k) {
+    for (int k = 0; k < MatchAlignDiagnostics::kOracles; ++k) {
       if (d.oracle_rows[k] == 0) continue;  // no ground truth (no corr12.exr)
       og[k].push_back(d.oracle_g21_rel_error[k] >= 0 ? d.oracle_g21_rel_error[k] : 1e9);
       oa[k].push_back(d.oracle_angle_error_deg[k] >= 0 ? d.oracle_angle_error_deg[k] : 1e9);
@@ -168,10 +170,11 @@ void PrintDiagnosisSummary(const std::vector<MatchBenchPair>& res, nlohmann::jso
   nlohmann::json& s = (*j)["summary"]["diagnose"];
   s = {{"step1_angle_error_median_deg", Quantile(ang, 0.5)}, {"step1_g21_rel_error_median", Quantile(g21, 0.5)},
        {"true_g21_sweep_rotation_error_median_deg", Quantile(truesweep, 0.5)}, {"true_g21_sweep_under_5", under(truesweep, 5)}};
-  static const char* kName[5] = {"correct matches as read", "true positions", "dense ground truth", "correct, full-resolution normals",
-                                 "true positions + 0.7 px iid"};
-  static const char* kKey[5] = {"correct", "truepos", "dense", "fullres", "jitter"};
-  for (int k : {0, 3, 4, 1, 2}) {
+  static const char* kName[MatchAlignDiagnostics::kOracles] = {
+      "correct matches as read", "true positions", "dense ground truth", "correct, full-resolution normals",
+      "true positions + 0.7 px iid", "depth: correct matches as read", "depth: RANSAC on all rows", "depth: dense ground truth"};
+  static const char* kKey[MatchAlignDiagnostics::kOracles] = {"correct", "truepos", "dense", "fullres", "jitter", "depth_correct", "depth_ransac", "depth_dense"};
+  for (int k : {0, 3, 4, 1, 2, 5, 6, 7}) {
     if (og[k].empty()) continue;
     std::printf("    step 1 on %-33s G21 relative error median %s, (phi, theta) median %s deg, sweep rotation error median %s deg (%d under 5)\n",
                 (std::string(kName[k]) + ":").c_str(), med(og[k]).c_str(), med(oa[k]).c_str(), med(os[k]).c_str(), under(os[k], 5));
@@ -211,6 +214,9 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.solve = a.solve;
   o.diagnose = a.diagnose;
   o.matcher.rm_align.refine = !a.no_refine_align;
+  o.matcher.integrate_depth = !a.no_step1_depth;
+  o.solver.step1.depth_threshold_px = a.no_step1_depth ? 0.0 : a.depth_threshold;
+  o.solver.step1.depth_weight = a.depth_weight;
   o.matcher.rm_align.refine_pixel_weight = a.refine_pixel_weight;
   o.matcher.rm_align.refine_identity_etas_deg = a.refine_etas;
   o.matcher.rm_align.refine_starts = a.refine_starts;
@@ -280,8 +286,8 @@ void RunBenchMatch(const BenchMatchArgs& a) {
       row["diagnostics"]["closer_true_fraction"] = d.closer_true_fraction;
       row["diagnostics"]["lean_toward_identity"] = d.lean_toward_identity;
       row["diagnostics"]["true_g21"] = MatJson(d.true_g21);
-      for (int k = 0; k < 5; ++k) {
-        static const char* kName[5] = {"correct", "truepos", "dense", "fullres", "jitter"};
+      for (int k = 0; k < MatchAlignDiagnostics::kOracles; ++k) {
+        static const char* kName[MatchAlignDiagnostics::kOracles] = {"correct", "truepos", "dense", "fullres", "jitter", "depth_correct", "depth_ransac", "depth_dense"};
         row["diagnostics"]["oracle"][kName[k]] = {{"rows", d.oracle_rows[k]}, {"g21_rel_error", d.oracle_g21_rel_error[k]},
                                                   {"angle_error_deg", d.oracle_angle_error_deg[k]},
                                                   {"sweep_rotation_error_deg", d.oracle_sweep_rotation_error_deg[k]},
@@ -523,6 +529,9 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--scales", m->scales, "test-time scales of the normal features (comma-separated)")->delimiter(',');
   ms->add_option("--seed", m->seed, "distortion seed")->capture_default_str();
   ms->add_flag("--solve", m->solve, "also run the two-step solver and report rotation errors");
+  ms->add_flag("--no-step1-depth", m->no_step1_depth, "rows without depth: step 1 from pixels and normals alone (no integration of the normal maps)");
+  ms->add_option("--depth-threshold", m->depth_threshold, "step 1's depth scale T_D [px]")->check(CLI::PositiveNumber);
+  ms->add_option("--depth-weight", m->depth_weight, "step 1's depth residual weight in the refit [1/px]")->check(CLI::NonNegativeNumber);
   ms->add_flag("--no-refine-align", m->no_refine_align, "align matcher: the eta sweep alone, without refining all nine parameters (RM agreement + step 1's pixel + 3D score)");
   ms->add_option("--refine-pixel-weight", m->refine_pixel_weight, "align refinement: weight of step 1's pixel + 3D score")->capture_default_str();
   ms->add_option("--refine-etas", m->refine_etas, "align refinement: etas [deg] of the undistorted starts at step 1's (phi, theta)")->delimiter(',')->capture_default_str();

@@ -24,6 +24,8 @@ void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a) {
   sub->add_option("--reflection-threshold", a->reflection_threshold, "solver T_R: reflection inlier threshold [deg]")
       ->check(CLI::PositiveNumber)->capture_default_str();
   sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model (off by default, docs/matching.md)");
+  sub->add_flag("--step1-depth", a->step1_depth,
+                "step 1 also from the depth integrated from each view's normals, as `match` does (off by default here: docs/estimate.md, \"Depth in step 1\")");
   sub->add_flag("--no-refine-align", a->no_refine_align,
                 "RM alignment by the eta sweep alone, without refining all nine parameters (faster; docs/matching.md, \"Refined alignment\")");
 }
@@ -34,6 +36,11 @@ EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
   o.matcher.normal_model = a.model_normal;
   o.matcher.guided = a.guided;
   o.matcher.rm_align.refine = !a.no_refine_align;
+  if (a.step1_depth) {  // the matcher's defaults (MatchPipelineOptions, Step1Options, RmAlignOptions)
+    o.matcher.integrate_depth = true;
+    o.solver.step1.depth_threshold_px = Step1Options{}.depth_threshold_px;
+    o.matcher.rm_align.refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
+  }
   o.rounds = a.rounds;
   o.threads = a.threads;
   o.solver.step1.ransac.seed = a.seed;

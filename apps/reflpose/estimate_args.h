@@ -17,12 +17,12 @@ struct EstimateCliArgs {
   int rounds = 3, threads = 2;
   double normal_threshold = 20.0, reflection_threshold = 10.0;
   uint64_t seed = 1;
-  bool guided = false, no_refine_align = false;
+  bool guided = false, no_refine_align = false, step1_depth = false;
   EstimateCliArgs();
 };
 
 // Adds --model-sfs, --model-normal, --rounds, --threads, --seed, --normal-threshold,
-// --reflection-threshold, --guided and --no-refine-align to `sub`.
+// --reflection-threshold, --guided, --no-refine-align and --step1-depth to `sub`.
 void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a);
 
 // EstimateOptions from the flags; throws CommandError when a model file is missing or an

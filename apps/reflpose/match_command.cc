@@ -24,7 +24,7 @@ struct MatchArgs {
   std::string model_rmap = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_rmap_gbr/model.pt";
   std::string rm_matcher = "align";
   int work_size = 128, threads = 2;
-  bool force = false, no_rmap = false, guided = false, no_refine_align = false;
+  bool force = false, no_rmap = false, guided = false, no_refine_align = false, no_step1_depth = false;
 };
 
 ViewInput ReadView(const std::string& image, const std::string& mask, const std::string& normal) {
@@ -48,6 +48,8 @@ void RunMatch(const MatchArgs& a) {
   o.threads = a.threads;
   o.guided = a.guided;
   o.rm_align.refine = !a.no_refine_align;
+  o.integrate_depth = !a.no_step1_depth;
+  if (a.no_step1_depth) o.align_solver.step1.depth_threshold_px = 0.0;
   MatchResult r;
   try {
     r = MatchViews(v1, v2, o);
@@ -100,6 +102,8 @@ void RegisterMatchCommand(CLI::App& app) {
   sub->add_flag("--no-rmap", a->no_rmap, "no reflection correspondences (eta stays unresolved)");
   sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model");
   sub->add_flag("--no-refine-align", a->no_refine_align, "RM alignment by the eta sweep alone, without refining all nine parameters (faster)");
+  sub->add_flag("--no-step1-depth", a->no_step1_depth,
+                "write no depths: rows without the depth integrated from each view's normals (step 1 then uses pixels and normals alone)");
   sub->add_option("--work-size", a->work_size, "working resolution")->capture_default_str();
   sub->add_option("--threads", a->threads, "torch threads")->capture_default_str();
   sub->add_flag("--force", a->force, "overwrite outputs");

@@ -18,7 +18,7 @@ struct SolveArgs {
   bool force = false, no_joint = false, quiet = false;
   uint64_t seed = 0;
   int iterations = 1000;
-  double t_pixel = 5.0, t_normal = 20.0, t_reflection = 10.0;
+  double t_pixel = 5.0, t_normal = 20.0, t_reflection = 10.0, t_depth = 4.0;
   std::vector<double> principal;
   double pixels_per_unit = 0.0;
 };
@@ -38,6 +38,7 @@ void RunSolve(const SolveArgs& a) {
   opt.step1.ransac.min_iterations = std::min(opt.step1.ransac.min_iterations, a.iterations);
   opt.step1.pixel_threshold_px = a.t_pixel;
   opt.step1.normal_threshold_deg = a.t_normal;
+  opt.step1.depth_threshold_px = a.t_depth;
   opt.step2.reflection_threshold_deg = a.t_reflection;
   opt.joint.enabled = !a.no_joint;
   if (f.principal_point) {
@@ -115,6 +116,8 @@ void RegisterSolveCommand(CLI::App& app) {
   sub->add_option("--pixel-threshold", a->t_pixel, "T_I [px]")->check(CLI::PositiveNumber)->capture_default_str();
   sub->add_option("--normal-threshold", a->t_normal, "T_N [deg]")->check(CLI::PositiveNumber)->capture_default_str();
   sub->add_option("--reflection-threshold", a->t_reflection, "T_R [deg]")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--depth-threshold", a->t_depth, "T_D [px] of the rows' depths (\"pixel_normal_depth\"); 0 ignores them")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
   sub->add_flag("--no-joint", a->no_joint, "skip the final joint refinement (paper's plain two-step)");
   sub->add_option("--principal-point", a->principal, "cu cv [px] for the translation (default: file's, else 0 0)")->expected(2);
   sub->add_option("--pixels-per-unit", a->pixels_per_unit, "orthographic scale for t21 (default: file's, else 1 = pixels)");

@@ -3,6 +3,8 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
+#include <limits>
 #include <vector>
 
 namespace reflpose {
@@ -21,6 +23,12 @@ struct PixelNormalCorr {
   Vec2 uv2 = Vec2::Zero();  // pixel in view 2 [px]
   Vec3 n1 = Vec3::Zero();   // (distorted) unit normal in camera-1 frame
   Vec3 n2 = Vec3::Zero();   // (distorted) unit normal in camera-2 frame
+  // Optional depths at uv1, uv2 [px, +z away from the camera] of each view's (distorted) normal
+  // map integrated on its own (shape/integrate.h), up to one constant per view; NaN = unknown.
+  // Step 1 uses them through P1' = G21^-T P2' + t (solver/point_transform.h).
+  double d1 = std::numeric_limits<double>::quiet_NaN();
+  double d2 = std::numeric_limits<double>::quiet_NaN();
+  bool HasDepth() const { return std::isfinite(d1) && std::isfinite(d2); }
 };
 
 // One reflection correspondence: normals (one per view) whose mirror reflections of the

@@ -95,6 +95,20 @@ CorrespondenceFile ReadCorrespondenceFile(const std::string& path) {
   f.corrs.pixel_normal_weight =
       Weights(path, j, "pixel_normal_weight", f.corrs.pixel_normal.size());
   f.corrs.reflection_weight = Weights(path, j, "reflection_weight", f.corrs.reflection.size());
+  if (j.contains("pixel_normal_depth")) {  // optional: [d1, d2] or null per pixel_normal row
+    const json& a = j["pixel_normal_depth"];
+    if (!a.is_array()) Fail(path, "\"pixel_normal_depth\" is not an array");
+    if (a.size() != f.corrs.pixel_normal.size()) {
+      Fail(path, "\"pixel_normal_depth\" has " + std::to_string(a.size()) + " entries for " +
+                     std::to_string(f.corrs.pixel_normal.size()) + " rows");
+    }
+    for (size_t i = 0; i < a.size(); ++i) {
+      if (a[i].is_null()) continue;
+      const auto r = Row(path, a[i], 2, "pixel_normal_depth[" + std::to_string(i) + "]");
+      f.corrs.pixel_normal[i].d1 = r[0];
+      f.corrs.pixel_normal[i].d2 = r[1];
+    }
+  }
   if (j.contains("principal_point")) {
     const auto r = Row(path, j["principal_point"], 2, "\"principal_point\"");
     f.principal_point = Vec2(r[0], r[1]);
@@ -120,6 +134,13 @@ void WriteCorrespondenceFile(const CorrespondenceFile& f, const std::string& pat
   }
   if (!f.corrs.pixel_normal_weight.empty()) j["pixel_normal_weight"] = f.corrs.pixel_normal_weight;
   if (!f.corrs.reflection_weight.empty()) j["reflection_weight"] = f.corrs.reflection_weight;
+  bool any_depth = false;
+  for (const auto& c : f.corrs.pixel_normal) any_depth = any_depth || c.HasDepth();
+  if (any_depth) {
+    json d = json::array();
+    for (const auto& c : f.corrs.pixel_normal) d.push_back(c.HasDepth() ? json{c.d1, c.d2} : json());
+    j["pixel_normal_depth"] = d;
+  }
   if (f.principal_point) j["principal_point"] = {f.principal_point->x(), f.principal_point->y()};
   if (f.pixels_per_unit) j["pixels_per_unit"] = *f.pixels_per_unit;
   std::ofstream out(path);

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "reflpose/solver/synthetic.h"
 
@@ -33,6 +34,32 @@ TEST(CorrsIo, RoundTripIsExact) {
   EXPECT_EQ(g.corrs.reflection_weight, f.corrs.reflection_weight);
   EXPECT_EQ(*g.principal_point, *f.principal_point);
   EXPECT_EQ(*g.pixels_per_unit, 100.0);
+  std::filesystem::remove(path);
+}
+
+TEST(CorrsIo, OptionalDepthsRoundTrip) {
+  SyntheticOptions o;
+  o.num_pixel_normal = 12;
+  o.num_reflection = 0;
+  o.with_depth = true;
+  CorrespondenceFile f;
+  f.corrs = GenerateSynthetic(o, 3).corrs;
+  f.corrs.pixel_normal[4].d2 = std::numeric_limits<double>::quiet_NaN();  // unknown: written as null
+  const std::string path = (std::filesystem::temp_directory_path() / "reflpose_d.corrs.json").string();
+  WriteCorrespondenceFile(f, path);
+  const CorrespondenceFile g = ReadCorrespondenceFile(path);
+  ASSERT_EQ(g.corrs.pixel_normal.size(), 12u);
+  for (size_t i = 0; i < 12; ++i) {
+    EXPECT_EQ(g.corrs.pixel_normal[i].HasDepth(), i != 4);
+    if (i != 4) {
+      EXPECT_EQ(g.corrs.pixel_normal[i].d1, f.corrs.pixel_normal[i].d1);
+    }
+  }
+  // Rows without depth write no "pixel_normal_depth"; one of the wrong length is rejected.
+  std::ofstream(path) << R"({"pixel_normal": [[1,2,3,4,0,0,-1,0,0,-1]], "pixel_normal_depth": [[1, 2], [3, 4]]})";
+  EXPECT_THROW(ReadCorrespondenceFile(path), std::runtime_error);
+  std::ofstream(path) << R"({"pixel_normal": [[1,2,3,4,0,0,-1,0,0,-1]], "pixel_normal_depth": [[1]]})";
+  EXPECT_THROW(ReadCorrespondenceFile(path), std::runtime_error);
   std::filesystem::remove(path);
 }
 

@@ -89,6 +89,12 @@ Gbr ComposeGbr(const Gbr& a, const Gbr& b) {
   return Gbr{a.mu + a.lambda * b.mu, a.nu + a.lambda * b.nu, a.lambda * b.lambda};
 }
 
+EstimateOptions::EstimateOptions() {
+  matcher.integrate_depth = false;
+  matcher.rm_align.refine_pixel_weight = 1.0;
+  solver.step1.depth_threshold_px = 0.0;
+}
+
 std::string EstimateOptions::Check() const {
   if (rounds < 0 || rounds > 20) return "rounds must be in [0, 20]";
   if (!(consolidate_sigma_px > 0.0)) return "consolidate_sigma_px must be > 0";

@@ -37,6 +37,10 @@ struct EstimateOptions {
   double consolidate_sigma_px = 6.0;  // spread of a matched pixel's normal correction [working px]
   bool normalize_intensity = true; // divide both images by one common scale (median object luminance)
   int threads = 2;                 // torch threads (single view and features)
+  // Differs from the matcher's defaults: no depth in step 1 (matcher.integrate_depth = false,
+  // solver.step1.depth_threshold_px = 0) and the alignment refinement's pixel weight 1. On
+  // predicted normals the integrated depth did not help (docs/estimate.md, "Depth in step 1").
+  EstimateOptions();
   std::string Check() const;       // empty when valid
 };
 

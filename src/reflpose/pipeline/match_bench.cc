@@ -11,6 +11,8 @@
 #include "reflpose/core/reflection.h"
 #include "reflpose/core/rotation.h"
 #include "reflpose/pipeline/distortion.h"
+#include "reflpose/shape/integrate.h"
+#include "reflpose/solver/point_transform.h"
 #include "reflpose/solver/combined_transform.h"
 #include "reflpose/solver/decomposition.h"
 #include "reflpose/solver/two_step.h"
@@ -59,6 +61,18 @@ double SweepRotationErrorDeg(const Step1Model& m, const MatchResult& r, const Rm
   return td ? RotationErrorDeg(td->R21, R21) : -1.0;
 }
 
+// The k-th oracle slot of d (MatchAlignDiagnostics::oracle_*) from model m.
+void RecordOracle(const Step1Model& m, const Mat3& R21, const Gbr& g1, const Gbr& g2, const MatchResult& r,
+                  const MatchPipelineOptions& mo, int k, MatchAlignDiagnostics* d) {
+  Mat3 G21_true = CombinedTransform(R21, g1, g2);
+  PhiTheta pt;
+  if (!NormalizeG21(&G21_true, &pt)) return;
+  d->oracle_g21_rel_error[k] = (m.G21 - G21_true).norm() / G21_true.norm();
+  d->oracle_g21[k] = m.G21;
+  d->oracle_angle_error_deg[k] = AngleErrorDeg(m, R21);
+  d->oracle_sweep_rotation_error_deg[k] = SweepRotationErrorDeg(m, r, mo.rm_align, R21);
+}
+
 // Step 1 on oracle rows, k-th slot of d (MatchAlignDiagnostics::oracle_*).
 void OracleStep1(const Correspondences& rows, const Mat3& R21, const Gbr& g1, const Gbr& g2, const MatchResult& r,
                  const MatchPipelineOptions& mo, int k, MatchAlignDiagnostics* d) {
@@ -70,19 +84,38 @@ void OracleStep1(const Correspondences& rows, const Mat3& R21, const Gbr& g1, co
     c.n2.normalize();
   }
   const Step1Result s1 = RunStep1(unit, mo.align_solver.step1);
-  if (!s1.ok) return;
-  Mat3 G21_true = CombinedTransform(R21, g1, g2);
-  PhiTheta pt;
-  if (!NormalizeG21(&G21_true, &pt)) return;
-  d->oracle_g21_rel_error[k] = (s1.model.G21 - G21_true).norm() / G21_true.norm();
-  d->oracle_g21[k] = s1.model.G21;
-  d->oracle_angle_error_deg[k] = AngleErrorDeg(s1.model, R21);
-  d->oracle_sweep_rotation_error_deg[k] = SweepRotationErrorDeg(s1.model, r, mo.rm_align, R21);
+  if (s1.ok) RecordOracle(s1.model, R21, g1, g2, r, mo, k, d);
+}
+
+// Oracle k from depth: rows lifted to 3D with the integrated depth maps, the point transform
+// fitted (IRLS when !ransac), G21 = A^-T.
+void OracleDepth(const Correspondences& rows, const Image& depth1, const Image& mask1, const Image& depth2,
+                 const Image& mask2, bool ransac, const Mat3& R21, const Gbr& g1, const Gbr& g2, const MatchResult& r,
+                 const MatchPipelineOptions& mo, int k, MatchAlignDiagnostics* d) {
+  std::vector<Vec3> P1, P2;
+  for (const PixelNormalCorr& c : rows.pixel_normal) {
+    double z1, z2;
+    if (!SampleMaskedDepth(depth1, mask1, c.uv1.x(), c.uv1.y(), &z1) ||
+        !SampleMaskedDepth(depth2, mask2, c.uv2.x(), c.uv2.y(), &z2)) continue;
+    P1.emplace_back(c.uv1.x(), c.uv1.y(), z1);
+    P2.emplace_back(c.uv2.x(), c.uv2.y(), z2);
+  }
+  d->oracle_rows[k] = static_cast<int>(P1.size());
+  if (P1.size() < 8) return;
+  PointTransformOptions po;
+  if (!ransac) po.iterations = 0;
+  const PointTransformResult f = RobustPointTransform(P1, P2, po);
+  if (!f.ok) return;
+  Step1Model m;
+  m.G21 = f.A.inverse().transpose();
+  if (!NormalizeG21(&m.G21, &m.angles)) return;
+  RecordOracle(m, R21, g1, g2, r, mo, k, d);
 }
 
 MatchAlignDiagnostics Diagnose(const MatchResult& r, const Mat3& R21, const Gbr& g1, const Gbr& g2,
                                const RmAlignOptions& ao) {
   MatchAlignDiagnostics d;
+  for (Mat3& g : d.oracle_g21) g.setZero();
   if (!r.step1.ok) return d;
   d.valid = true;
   const Step1Model& m = r.step1.model;
@@ -254,6 +287,10 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
       OracleStep1(dense, R21, g1, g2, r, matcher, 2, &p.diag);
       OracleStep1(fullres, R21, g1, g2, r, matcher, 3, &p.diag);
       OracleStep1(jitter, R21, g1, g2, r, matcher, 4, &p.diag);
+      const Image D1 = IntegrateNormals(v1.normals, v1.mask), D2 = IntegrateNormals(v2.normals, v2.mask);
+      OracleDepth(correct, D1, v1.mask, D2, v2.mask, false, R21, g1, g2, r, matcher, 5, &p.diag);
+      OracleDepth(r.corrs, D1, v1.mask, D2, v2.mask, true, R21, g1, g2, r, matcher, 6, &p.diag);
+      OracleDepth(dense, D1, v1.mask, D2, v2.mask, false, R21, g1, g2, r, matcher, 7, &p.diag);
       if (nclose > 0) {
         p.diag.closer_raw_fraction = static_cast<double>(closer_raw) / nclose;
         p.diag.closer_true_fraction = static_cast<double>(closer_true) / nclose;

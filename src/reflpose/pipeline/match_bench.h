@@ -51,9 +51,15 @@ struct MatchAlignDiagnostics {
   // maps (bilinear) instead of the working-size crops.
   // [4] the rows of [1] with the view-2 positions moved off the truth by iid N(0, 0.7^2) px per
   // axis (the spread of the correct matches' errors) and n2 read there.
-  double oracle_g21_rel_error[5] = {-1, -1, -1, -1, -1}, oracle_angle_error_deg[5] = {-1, -1, -1, -1, -1},
-         oracle_sweep_rotation_error_deg[5] = {-1, -1, -1, -1, -1};
-  int oracle_rows[5] = {0, 0, 0, 0, 0};
+  // [5] G21 = A^-T of the point transform fitted (Huber IRLS) to the rows of [0] lifted to 3D with
+  // the depth integrated from each view's distorted normal map (shape/integrate.h,
+  // solver/point_transform.h), [6] the same by RANSAC over all the matcher's rows, [7] on the
+  // rows of [2].
+  static constexpr int kOracles = 8;
+  double oracle_g21_rel_error[kOracles] = {-1, -1, -1, -1, -1, -1, -1, -1},
+         oracle_angle_error_deg[kOracles] = {-1, -1, -1, -1, -1, -1, -1, -1},
+         oracle_sweep_rotation_error_deg[kOracles] = {-1, -1, -1, -1, -1, -1, -1, -1};
+  int oracle_rows[kOracles] = {0, 0, 0, 0, 0, 0, 0, 0};
   // Of the correct matches, the share whose view-2 normal (as read, full resolution) is closer to
   // n1 than the normal at the true position is (0.5 = no lean toward similar raw normals), and the
   // same against Norm(G12_true n1), the normal the truth predicts.
@@ -61,7 +67,7 @@ struct MatchAlignDiagnostics {
   // Lean of step 1's G21 toward the identity: with G and the true T scaled to unit Frobenius norm
   // (same sign), s = <G - T, I/sqrt(3) - T> / |I/sqrt(3) - T|^2 (0: none, 1: G = I).
   double lean_toward_identity = 0;
-  Mat3 step1_g21 = Mat3::Zero(), true_g21 = Mat3::Zero(), oracle_g21[5] = {Mat3::Zero(), Mat3::Zero(), Mat3::Zero(), Mat3::Zero(), Mat3::Zero()};
+  Mat3 step1_g21 = Mat3::Zero(), true_g21 = Mat3::Zero(), oracle_g21[kOracles];
   double refined_rotation_error_deg = -1;  // --refine-align: the refined transfer's rotation error (-1: not refined)
 };
 

@@ -12,6 +12,7 @@
 #include "reflpose/core/rotation.h"
 #include "reflpose/nn/feature_extractor.h"
 #include "reflpose/solver/scores.h"
+#include "reflpose/shape/integrate.h"
 #include "reflpose/solver/step1.h"
 #include "reflpose/pipeline/rm_align.h"
 #include "reflpose/solver/two_step.h"
@@ -296,6 +297,12 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   r.time_features_s = Since(t);
 
   t = std::chrono::steady_clock::now();
+  // Depth of each crop's normals integrated on its own (input px: x side / size), for step 1.
+  Image D1, D2;
+  if (o.integrate_depth) {
+    D1 = IntegrateNormals(c1.normals, c1.mask);
+    D2 = IntegrateNormals(c2.normals, c2.mask);
+  }
   auto rows_of = [&](const std::vector<DenseMatch>& m, MatchResult* out) {
     out->corrs.pixel_normal.clear();
     out->px1.clear();
@@ -307,6 +314,12 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
       c.uv2 = out->crop2.ToInput(b);
       c.n1 = NormalAt(c1.normals, a);
       c.n2 = NormalAt(c2.normals, b);
+      double z1, z2;
+      if (o.integrate_depth && SampleMaskedDepth(D1, c1.mask, a.x(), a.y(), &z1) &&
+          SampleMaskedDepth(D2, c2.mask, b.x(), b.y(), &z2)) {
+        c.d1 = z1 * out->crop1.side / out->crop1.size;
+        c.d2 = z2 * out->crop2.side / out->crop2.size;
+      }
       out->corrs.pixel_normal.push_back(c);
       out->px1.push_back(a);
       out->px2.push_back(b);
@@ -402,12 +415,13 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         in.rows = &rows;
         in.t_pixel_px = o.align_solver.step1.pixel_threshold_px;
         in.t_normal_rad = DegToRad(o.align_solver.step1.normal_threshold_deg);
+        in.t_depth_px = o.align_solver.step1.depth_threshold_px;
         Step1Model refined;
         const double eta0 = r.align.eta;
         RmAlignResult ra = RefineRmAlignment(s1.model, r.align, rm1, rm2, in, o.rm_align, &refined);
         if (ra.refined) {
           std::vector<char> inl;
-          const double g = ScoreStep1(rows, refined, in.t_pixel_px, in.t_normal_rad, &inl);
+          const double g = ScoreStep1(rows, refined, in.t_pixel_px, in.t_normal_rad, &inl, in.t_depth_px);
           int n = 0;
           for (char c : inl) n += c ? 1 : 0;
           char line[200];

@@ -67,6 +67,9 @@ struct MatchPipelineOptions {
   // renormalised normals, inside the mask), to where the row best fits step 1's model (the
   // exponent of step 1's soft score, plus |d|^2 / position_prior_px^2 when that is > 0);
   // step 1 is then re-run on the moved rows. position_rounds times; 0 = off.
+  // Integrate each crop's normal map (shape/integrate.h) and give every row its depths
+  // (PixelNormalCorr::d1, d2), which step 1 uses unless step1.depth_threshold_px is 0.
+  bool integrate_depth = true;
   int position_rounds = 0;
   double position_window = 2.0;    // [crop px]
   double position_step = 0.25;     // [crop px]

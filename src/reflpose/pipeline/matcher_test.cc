@@ -106,6 +106,41 @@ TEST_F(Matcher, RunsEndToEndOnIdenticalViews) {
   for (const auto& c : r.corrs.pixel_normal) EXPECT_LT((c.uv1 - c.uv2).norm(), 6.0);
 }
 
+TEST_F(Matcher, RowsCarryTheIntegratedDepth) {
+  // The same bumpy sphere shifted by (10, -2) px: the correct rows' depths agree up to one
+  // offset (each view integrated on its own), in input pixels.
+  const ViewInput v1 = Blob(160, 160, 80, 80, 60), v2 = Blob(170, 160, 90, 78, 60);
+  MatchPipelineOptions o;
+  o.normal_model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
+  o.threads = 1;
+  o.rm_matcher = "none";
+  const MatchResult r = MatchViews(v1, v2, o);
+  ASSERT_GT(r.corrs.pixel_normal.size(), 20u);
+  std::vector<double> off;
+  double lo = 1e9, hi = -1e9;
+  for (const auto& c : r.corrs.pixel_normal) {
+    ASSERT_TRUE(c.HasDepth());
+    off.push_back(c.d1 - c.d2);
+    lo = std::min(lo, c.d1);
+    hi = std::max(hi, c.d1);
+  }
+  EXPECT_GT(hi - lo, 10.0);  // a sphere of radius 60 px
+  std::vector<double> sorted = off;
+  std::sort(sorted.begin(), sorted.end());
+  const double med = sorted[sorted.size() / 2];
+  int close = 0, right = 0;
+  for (size_t i = 0; i < off.size(); ++i) {
+    const PixelNormalCorr& c = r.corrs.pixel_normal[i];
+    if ((c.uv2 - c.uv1 - Vec2(10, -2)).norm() > 2.0) continue;  // a wrong match
+    ++right;
+    close += std::abs(off[i] - med) < 2.0;
+  }
+  ASSERT_GT(right, 10);
+  EXPECT_GT(close, 0.9 * right);
+  o.integrate_depth = false;
+  for (const auto& c : MatchViews(v1, v2, o).corrs.pixel_normal) EXPECT_FALSE(c.HasDepth());
+}
+
 TEST_F(Matcher, GuidedRowsPassTheStepOneGate) {
   // Two views of a bumpy sphere, the second shifted (the committed normal-feature model): after guided re-matching every row is a hard
   // inlier (ScoreStep1's test) of the step-1 model that gated it, and step 1 was re-run on
@@ -235,11 +270,17 @@ TEST(MatchBench, DiagnosisFitsStepOneOnOracleRowsFromTheTruth) {
   EXPECT_LT(d.oracle_g21_rel_error[2], 0.02);        // exact normals at exact positions
   EXPECT_LT(d.oracle_angle_error_deg[2], 0.5);
   EXPECT_GT(d.step1_g21_rel_error, 5.0 * d.oracle_g21_rel_error[2]);  // the wrong matches' model is far worse
+  // The same dense rows lifted to 3D by the integrated distorted normals: the point transform
+  // gives G21 too (integration error on a self-occluding torus makes it looser than [2]).
+  EXPECT_EQ(d.oracle_rows[7], d.oracle_rows[2]);
+  ASSERT_GE(d.oracle_g21_rel_error[7], 0.0);
+  EXPECT_LT(d.oracle_g21_rel_error[7], 0.1);
   EXPECT_LE(d.closer_raw_fraction, 1.0);
   EXPECT_TRUE(std::isfinite(d.lean_toward_identity));
-  std::printf("[diagnose] step 1 G21 rel error %.3f; dense oracle %.4f (%.2f deg); true positions %.4f; correct as read %.4f\n",
+  std::printf("[diagnose] step 1 G21 rel error %.3f; dense oracle %.4f (%.2f deg); true positions %.4f; correct as read %.4f;"
+              " dense with depth %.4f\n",
               d.step1_g21_rel_error, d.oracle_g21_rel_error[2], d.oracle_angle_error_deg[2], d.oracle_g21_rel_error[1],
-              d.oracle_g21_rel_error[0]);
+              d.oracle_g21_rel_error[0], d.oracle_g21_rel_error[7]);
 }
 #endif  // REFLPOSE_HAVE_RENDER
 

@@ -261,7 +261,7 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
     if (rm <= -1.0) return -5.0;
     Step1Model m;
     if (!ModelOfTransfer(R, g1, g2, rows, &m)) return -5.0;
-    return rm + o.refine_pixel_weight * ScoreStep1(rows, m, in.t_pixel_px, in.t_normal_rad, nullptr);
+    return rm + o.refine_pixel_weight * ScoreStep1(rows, m, in.t_pixel_px, in.t_normal_rad, nullptr, in.t_depth_px);
   };
   // Starts: the best local maxima of the coarse sweep, at least 10 deg apart.
   const int nc = static_cast<int>(sweep.sweep.size());

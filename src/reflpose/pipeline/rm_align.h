@@ -43,7 +43,7 @@ struct RmAlignOptions {
   double refine_sreg_exponent = 0.02;  // the s_reg prior's exponent during the search (the sweep's 0.1
                                        // costs the true GBRs of sigma 0.5 about 15% of the score)
   int refine_rows = 300;         // pixel + 3D rows scored during the search (an even subsample)
-  double refine_pixel_weight = 1.0;  // weight of the pixel + 3D score against the RM score
+  double refine_pixel_weight = 3.0;  // weight of the pixel + 3D score against the RM score (1 before step 1 had depth)
   std::vector<double> refine_identity_etas_deg = {-50, -30, -15, 15, 30, 50};  // more starts: G1 = G2 = I at step 1's (phi, theta)
   int max_corrs = 400;           // subsampling stride floor(pairs / max_corrs): all pairs when
                                  // fewer than 2 max_corrs, else max_corrs to 2 max_corrs rows
@@ -79,6 +79,7 @@ struct RmRefineInput {
   const Correspondences* rows = nullptr;  // pixel_normal rows (unit normals), step 1's frame
   double t_pixel_px = 5.0;
   double t_normal_rad = 0.349;
+  double t_depth_px = 0.0;                // step 1's T_D (0: rows' depths ignored)
 };
 
 // Refines the sweep's answer: from each of the refine_starts best local maxima of

@@ -1,5 +1,5 @@
 reflpose_module(shape
-  SOURCES silhouette.cc depth_fit.cc shape_metrics.cc
+  SOURCES silhouette.cc depth_fit.cc shape_metrics.cc integrate.cc
   DEPS reflpose_core reflpose_rmap reflpose_nn ${TORCH_LIBRARIES} opencv_core opencv_imgproc)
 target_include_directories(reflpose_shape SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 

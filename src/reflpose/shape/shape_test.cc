@@ -7,6 +7,7 @@
 
 #include "reflpose/core/gbr.h"
 #include "reflpose/shape/depth_fit.h"
+#include "reflpose/shape/integrate.h"
 #include "reflpose/shape/shape_metrics.h"
 #include "reflpose/shape/silhouette.h"
 
@@ -111,6 +112,61 @@ TEST(DepthFit, IntegratesSphereNormals) {
   EXPECT_LT(MeanAngularErrorDeg(r.normals, gt, mask), 6.0);
   // Depth increases away from the centre (the centre is closest to the camera).
   EXPECT_LT(r.depth.at(s / 2, s / 2), r.depth.at(s / 2 + 20, s / 2));
+}
+
+// A GBR-distorted sphere integrates to the distorted depth lambda d + mu u + nu v (plus a constant).
+TEST(Integrate, DistortedSphereGivesTheDistortedDepth) {
+  const int s = 64;
+  const double R = 26.0;
+  const Image mask = DiskMask(s, R);
+  Image n = SphereNormals(s, R, mask);
+  const Gbr g{0.3, -0.2, 1.4};
+  for (int y = 0; y < s; ++y)
+    for (int x = 0; x < s; ++x) {
+      if (!(mask.at(x, y) > 0.5f)) continue;
+      const Vec3 d = GbrDistort(Vec3(n.at(x, y, 0), n.at(x, y, 1), n.at(x, y, 2)), g);
+      for (int c = 0; c < 3; ++c) n.at(x, y, c) = static_cast<float>(d(c));
+    }
+  const Image z = IntegrateNormals(n, mask);
+  std::vector<double> got, want;
+  for (int y = 0; y < s; ++y)
+    for (int x = 0; x < s; ++x) {
+      const double u = x + 0.5 - 0.5 * s, v = y + 0.5 - 0.5 * s;
+      if (std::hypot(u, v) > 0.8 * R) continue;
+      got.push_back(z.at(x, y));
+      want.push_back(g.lambda * -std::sqrt(R * R - u * u - v * v) + g.mu * (x + 0.5) + g.nu * (y + 0.5));
+    }
+  double mg = 0.0, mw = 0.0;
+  for (size_t i = 0; i < got.size(); ++i) {
+    mg += got[i] / got.size();
+    mw += want[i] / want.size();
+  }
+  double err = 0.0, range = 0.0;
+  for (size_t i = 0; i < got.size(); ++i) {
+    err += std::abs((got[i] - mg) - (want[i] - mw)) / got.size();
+    range = std::max(range, std::abs(want[i] - mw));
+  }
+  std::printf("[integrate] mean |depth error| %.3f px over a range of +-%.1f px\n", err, range);
+  EXPECT_GT(range, 10.0);
+  EXPECT_LT(err, 0.5);
+  EXPECT_EQ(z.at(0, 0), 0.0f);  // outside the mask
+}
+
+TEST(Integrate, BadInputsAndMaskedSampling) {
+  const Image mask = DiskMask(32, 12.0);
+  EXPECT_THROW(IntegrateNormals(Image(32, 32, 3), Image(16, 16, 1)), std::invalid_argument);
+  IntegrateOptions o;
+  o.max_slope = 0.0;
+  EXPECT_THROW(IntegrateNormals(SphereNormals(32, 12.0, mask), mask, o), std::invalid_argument);
+  // Sampling uses the mask's pixels only: next to the rim it is not pulled toward the 0 outside.
+  Image d(4, 1, 1), m(4, 1, 1);
+  d.at(1, 0) = d.at(2, 0) = 10.0f;
+  m.at(1, 0) = m.at(2, 0) = 1.0f;
+  double z = 0.0;
+  ASSERT_TRUE(SampleMaskedDepth(d, m, 1.2, 0.5, &z));
+  EXPECT_NEAR(z, 10.0, 1e-6);
+  EXPECT_FALSE(SampleMaskedDepth(d, m, 0.2, 0.5, &z));  // pixels -1 and 0: neither in the mask
+  EXPECT_FALSE(SampleMaskedDepth(Image(4, 4, 1), Image(4, 4, 1), 2.0, 2.0, &z));
 }
 
 TEST(DepthFit, BadInputsThrow) {

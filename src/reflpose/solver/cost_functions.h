@@ -78,6 +78,26 @@ struct PixelNormalResidual {
   double sw_, pw_;
 };
 
+// Depth of a pixel + 3D correspondence (PixelNormalCorr::d1, d2): 3 residuals
+//   depth_weight * (P1 - A P2 - t) * sqrt(weight), A = G1 R21 G2^-1 = G21^-T,
+// P_k = (u_k, v_k, d_k) [px]; t (3) is a second parameter block.
+struct DepthResidual {
+  DepthResidual(const PixelNormalCorr& c, double weight, double depth_weight)
+      : p1_(c.uv1.x(), c.uv1.y(), c.d1), p2_(c.uv2.x(), c.uv2.y(), c.d2), s_(std::sqrt(weight) * depth_weight) {}
+
+  template <typename T>
+  bool operator()(const T* x, const T* t, T* r) const {
+    const ModelMatrices<T> m = MakeModelMatrices(x);
+    const Eigen::Matrix<T, 3, 3> A = m.G1T.transpose() * m.R21 * m.G2iT.transpose();
+    const Eigen::Matrix<T, 3, 1> q = A * p2_.cast<T>();
+    for (int k = 0; k < 3; ++k) r[k] = T(s_) * (T(p1_(k)) - q(k) - t[k]);
+    return true;
+  }
+
+  Vec3 p1_, p2_;
+  double s_;
+};
+
 // Omega: maps a distorted normal of view k to the distorted normal of view j whose mirror
 // reflection points the same way: Norm(Gj^-T refl^-1(R_jk refl(Gk^T n))) (paper eq. 15).
 template <typename T>

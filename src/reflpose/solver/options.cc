@@ -12,6 +12,8 @@ std::string Step1Options::Check() const {
   if (sample_size < 4) return "step1.sample_size must be >= 4";
   if (!Positive(pixel_threshold_px)) return "step1.pixel_threshold_px must be > 0";
   if (!Positive(normal_threshold_deg)) return "step1.normal_threshold_deg must be > 0";
+  if (!(depth_threshold_px >= 0.0) || !std::isfinite(depth_threshold_px)) return "step1.depth_threshold_px must be >= 0";
+  if (!(depth_weight >= 0.0) || !std::isfinite(depth_weight)) return "step1.depth_weight must be >= 0";
   if (!Positive(pixel_weight)) return "step1.pixel_weight must be > 0";
   if (!Positive(loss_scale)) return "step1.loss_scale must be > 0";
   if (refine_rounds < 0 || refine_max_iterations < 1) return "step1.refine_* out of range";

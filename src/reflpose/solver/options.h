@@ -19,6 +19,11 @@ struct Step1Options {
   int refine_max_iterations = 50;      // Ceres iterations per refit
   double gauge_eta_deg = 45.0;         // eta held fixed while fitting G21 [deg], in (0, 180)
   int min_inliers = 4;                 // fewer hard inliers = failure
+  // Depth (rows with PixelNormalCorr::d1, d2): the point transform P1' = G21^-T P2' + t adds
+  // hypotheses (4-row fits, solver/point_transform.h), a factor exp(-|e|^2/T_D^2) to g1 and a
+  // residual depth_weight * e [1/px] to the refit. depth_threshold_px = 0 ignores depth.
+  double depth_threshold_px = 4.0;     // T_D [px]
+  double depth_weight = 0.3;           // [1/px]
   std::string Check() const;           // empty when valid, else what is wrong
 };
 

@@ -1,10 +1,12 @@
 #include "reflpose/solver/scores.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "reflpose/core/gbr.h"
 #include "reflpose/core/reflection.h"
 #include "reflpose/solver/cost_functions.h"
+#include "reflpose/solver/point_transform.h"
 
 namespace reflpose {
 namespace {
@@ -31,19 +33,45 @@ PixelNormalError EvaluatePixelNormal(const PixelNormalCorr& c, const Step1Model&
 }
 
 double ScoreStep1(const Correspondences& corrs, const Step1Model& m, double t_pixel_px,
-                  double t_normal_rad, std::vector<char>* inliers) {
+                  double t_normal_rad, std::vector<char>* inliers, double t_depth_px) {
   const size_t n = corrs.pixel_normal.size();
   if (inliers) inliers->assign(n, 0);
   const Mat3 G12 = m.G21.inverse();
   const double ip = 1.0 / (t_pixel_px * t_pixel_px), in = 1.0 / (t_normal_rad * t_normal_rad);
+  // Depth: the rows' residuals P1 - A P2 once (reused buffers: this runs per RANSAC hypothesis
+  // and per objective evaluation of the alignment's refinement), their per-axis median t.
+  thread_local std::vector<Vec3> dres;
+  thread_local std::vector<double> daxis;
+  dres.clear();
+  Vec3 t = Vec3::Zero();
+  bool depth = false;
+  if (t_depth_px > 0.0) {
+    const Mat3 A = PointTransformOfG21(m.G21);
+    if (A.allFinite()) {
+      for (const PixelNormalCorr& c : corrs.pixel_normal) {
+        if (c.HasDepth()) dres.push_back(Point1(c) - A * Point2(c));
+      }
+      depth = dres.size() >= 4;
+      for (int k = 0; depth && k < 3; ++k) {
+        daxis.clear();
+        for (const Vec3& r : dres) daxis.push_back(r[k]);
+        std::nth_element(daxis.begin(), daxis.begin() + daxis.size() / 2, daxis.end());
+        t[k] = daxis[daxis.size() / 2];
+      }
+    }
+  }
+  const double id = depth ? 1.0 / (t_depth_px * t_depth_px) : 0.0;
+  size_t di = 0;  // index into dres of the next row with depth
   double score = 0.0, wsum = 0.0;
   for (size_t i = 0; i < n; ++i) {
     const double w = WeightAt(corrs.pixel_normal_weight, i);
     wsum += w;
-    const PixelNormalError e = EvaluatePixelNormal(corrs.pixel_normal[i], m, G12);
+    const PixelNormalCorr& c = corrs.pixel_normal[i];
+    const double dd = depth && c.HasDepth() ? (dres[di++] - t).squaredNorm() * id : 0.0;
+    const PixelNormalError e = EvaluatePixelNormal(c, m, G12);
     if (!e.facing) continue;
     score += w * std::exp(-e.pixel_px * e.pixel_px * ip -
-                          (e.q12_rad * e.q12_rad + e.q21_rad * e.q21_rad) * in);
+                          (e.q12_rad * e.q12_rad + e.q21_rad * e.q21_rad) * in - dd);
     if (inliers && e.pixel_px < t_pixel_px && e.q12_rad < t_normal_rad &&
         e.q21_rad < t_normal_rad) {
       (*inliers)[i] = 1;

@@ -28,8 +28,11 @@ PixelNormalError EvaluatePixelNormal(const PixelNormalCorr& c, const Step1Model&
 
 // g1: weighted mean of exp(-p^2/T_I^2) exp(-(q12^2 + q21^2)/T_N^2) (0 where a warped normal
 // faces away). Hard inliers: p < T_I, q12, q21 < T_N and facing. Weights may be empty.
+// With t_depth_px > 0 and at least 4 rows with depth (PixelNormalCorr::d1, d2), each such row's
+// term is also multiplied by exp(-|P1 - A P2 - t|^2 / T_D^2), A = G21^-T and t the rows' median
+// offset (solver/point_transform.h); the hard inliers are unchanged.
 double ScoreStep1(const Correspondences& corrs, const Step1Model& m, double t_pixel_px,
-                  double t_normal_rad, std::vector<char>* inliers);
+                  double t_normal_rad, std::vector<char>* inliers, double t_depth_px = 0.0);
 
 // Residual angles (r12, r21) [rad] of one reflection correspondence for a full model;
 // pi for both when a reflection falls on the singular direction -omega_o.

@@ -11,6 +11,7 @@
 #include "reflpose/core/gbr.h"
 #include "reflpose/core/rotation.h"
 #include "reflpose/solver/decomposition.h"
+#include "reflpose/solver/point_transform.h"
 #include "reflpose/solver/ransac.h"
 
 namespace reflpose {
@@ -28,10 +29,10 @@ class Step1Estimator {
   int NumData() const { return static_cast<int>(c_.pixel_normal.size()); }
   int SampleSize() const { return o_.sample_size; }
   void Estimate(const std::vector<int>& sample, std::vector<Model>* models) const {
-    EstimateStep1Models(c_, sample, models);
+    EstimateStep1Models(c_, sample, models, o_.depth_threshold_px > 0.0);
   }
   double Score(const Model& m, std::vector<char>* inliers) const {
-    return ScoreStep1(c_, m, o_.pixel_threshold_px, DegToRad(o_.normal_threshold_deg), inliers);
+    return ScoreStep1(c_, m, o_.pixel_threshold_px, DegToRad(o_.normal_threshold_deg), inliers, o_.depth_threshold_px);
   }
 
  private:
@@ -42,7 +43,7 @@ class Step1Estimator {
 }  // namespace
 
 void EstimateStep1Models(const Correspondences& corrs, const std::vector<int>& sample,
-                         std::vector<Step1Model>* models) {
+                         std::vector<Step1Model>* models, bool use_depth) {
   std::vector<Vec2> uv1, uv2;
   std::vector<Vec3> n1, n2;
   for (int i : sample) {
@@ -67,6 +68,18 @@ void EstimateStep1Models(const Correspondences& corrs, const std::vector<int>& s
   };
   add(EstimateG21Linear(n1, n2));
   if (seed) add(EstimateG21Linear(n1, n2, seed));
+  if (use_depth) {
+    std::vector<Vec3> P1, P2;
+    for (int i : sample) {
+      const PixelNormalCorr& c = corrs.pixel_normal[i];
+      if (!c.HasDepth()) return;
+      P1.push_back(Point1(c));
+      P2.push_back(Point2(c));
+    }
+    Mat3 A;
+    Vec3 t;
+    if (FitPointTransform(P1, P2, {}, &A, &t) && A.determinant() > 0.0) add(Mat3(A.inverse().transpose()));
+  }
 }
 
 bool Step1ModelToParams(const Step1Model& m, double gauge_eta, double* x) {
@@ -122,6 +135,28 @@ bool RefineStep1(const Correspondences& corrs, const std::vector<char>& mask,
     ++blocks;
   }
   if (blocks < 4) return false;
+  double t[3] = {0.0, 0.0, 0.0};
+  std::vector<std::unique_ptr<ceres::LossFunction>> depth_losses;  // the problem does not own losses
+  if (opt.depth_threshold_px > 0.0 && opt.depth_weight > 0.0) {
+    std::vector<PixelNormalCorr> rows;
+    for (size_t i = 0; i < corrs.pixel_normal.size(); ++i) {
+      if (mask[i] && corrs.pixel_normal[i].HasDepth()) rows.push_back(corrs.pixel_normal[i]);
+    }
+    Vec3 t0;
+    if (rows.size() >= 4 && MedianPointOffset(rows, PointTransformOfG21(m->G21), &t0)) {
+      for (int k = 0; k < 3; ++k) t[k] = t0[k];
+      for (size_t i = 0; i < corrs.pixel_normal.size(); ++i) {
+        if (!mask[i] || !corrs.pixel_normal[i].HasDepth()) continue;
+        const double w = (corrs.pixel_normal_weight.empty() ? 1.0 : corrs.pixel_normal_weight[i]);
+        if (!(w > 0.0)) continue;
+        auto* cost = new ceres::AutoDiffCostFunction<DepthResidual, 3, kNumParams, 3>(
+            new DepthResidual(corrs.pixel_normal[i], w / wsum, opt.depth_weight));
+        // Robust beyond T_D / 2 of 3D distance (in the block's residual units).
+        depth_losses.push_back(std::make_unique<ceres::SoftLOneLoss>(std::sqrt(w / wsum) * opt.depth_weight * 0.5 * opt.depth_threshold_px));
+        problem.AddResidualBlock(cost, depth_losses.back().get(), x, t);
+      }
+    }
+  }
   problem.SetManifold(x, new ceres::SubsetManifold(kNumParams, {kEta}));
   if (!SolveSmallProblem(&problem, x, kNumParams, opt.refine_max_iterations, 1e-12)) return false;
   return ParamsToStep1Model(x, m);

@@ -27,9 +27,11 @@ struct Step1Result {
 };
 
 // Minimal solver for one sample: (phi, theta) from the sample's pixels, then G21 by DLT,
-// both plain and constrained by (phi, theta). Appends 0-2 normalised models.
+// both plain and constrained by (phi, theta); with use_depth and depth on every sample row, also
+// G21 = A^-T of the sample's point transform (solver/point_transform.h). Appends 0-3 normalised
+// models.
 void EstimateStep1Models(const Correspondences& corrs, const std::vector<int>& sample,
-                         std::vector<Step1Model>* models);
+                         std::vector<Step1Model>* models, bool use_depth = false);
 
 // Parameter vector (cost_functions.h) of a step-1 model, decomposed at the gauge eta.
 // Returns false when the model cannot be decomposed there (det <= 0).

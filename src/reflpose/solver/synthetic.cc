@@ -108,6 +108,7 @@ SyntheticSet GenerateSynthetic(const SyntheticOptions& opt, uint64_t seed) {
   struct Pt {
     Vec2 uv1, uv2;
     Vec3 n1, n2;
+    double d1 = 0.0, d2 = 0.0;  // depth [px]
   };
   auto project = [&](const Vec3& x) {
     return Vec2(opt.pixels_per_unit * x.x() + s.principal_u,
@@ -119,10 +120,11 @@ SyntheticSet GenerateSynthetic(const SyntheticOptions& opt, uint64_t seed) {
       blob.Eval(RandomUnit(rng), &p, &n);
       const Vec3 n2 = R12 * n;
       if (n.z() < -opt.min_facing && n2.z() < -opt.min_facing) {
-        return Pt{project(p), project(R12 * (p - s.t21)), n, n2};
+        const Vec3 x2 = R12 * (p - s.t21);
+        return Pt{project(p), project(x2), n, n2, opt.pixels_per_unit * p.z(), opt.pixels_per_unit * x2.z()};
       }
     }
-    return Pt{Vec2::Zero(), Vec2::Zero(), -Vec3::UnitZ(), -Vec3::UnitZ()};
+    return Pt{Vec2::Zero(), Vec2::Zero(), -Vec3::UnitZ(), -Vec3::UnitZ(), 0.0, 0.0};
   };
   const double sn = DegToRad(opt.normal_noise_deg), sr = DegToRad(opt.reflection_noise_deg);
   for (int i = 0; i < opt.num_pixel_normal; ++i) {
@@ -132,12 +134,17 @@ SyntheticSet GenerateSynthetic(const SyntheticOptions& opt, uint64_t seed) {
       const Pt b = sample_point();  // a wrong match: view 2 sees another point
       a.uv2 = b.uv2;
       a.n2 = b.n2;
+      a.d2 = b.d2;
     }
     PixelNormalCorr c;
     c.uv1 = a.uv1 + opt.pixel_noise_px * Vec2(nd(rng), nd(rng));
     c.uv2 = a.uv2 + opt.pixel_noise_px * Vec2(nd(rng), nd(rng));
     c.n1 = PerturbNormal(GbrDistort(a.n1, s.g1), sn, rng);
     c.n2 = PerturbNormal(GbrDistort(a.n2, s.g2), sn, rng);
+    if (opt.with_depth) {  // distorted depth lambda d + mu u + nu v at the true pixels, then noise
+      c.d1 = s.g1.lambda * a.d1 + s.g1.mu * a.uv1.x() + s.g1.nu * a.uv1.y() + opt.depth_noise_px * nd(rng);
+      c.d2 = s.g2.lambda * a.d2 + s.g2.mu * a.uv2.x() + s.g2.nu * a.uv2.y() + opt.depth_noise_px * nd(rng);
+    }
     s.corrs.pixel_normal.push_back(c);
     s.pixel_outlier.push_back(outlier);
   }

@@ -29,6 +29,8 @@ struct SyntheticOptions {
   int num_bumps = 8;                  // Gaussian bumps on the unit sphere
   double bump_amplitude = 0.12;       // max |radial bump height| [world units]
   double min_facing = 0.05;           // normals need n_z < -min_facing in both views
+  bool with_depth = false;            // rows carry the distorted depths d1, d2 (PixelNormalCorr)
+  double depth_noise_px = 0.0;        // Gaussian noise on those depths [px]
   std::string Check() const;          // empty when valid
 };
 

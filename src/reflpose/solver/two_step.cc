@@ -137,7 +137,8 @@ SolverReport SolveSeededByRotation(const Correspondences& input, const Mat3& R21
   return Timed(input, opt, [&](const Correspondences& corrs, SolverReport& rep) {
     Step1Result& s1 = rep.step1;
     s1.model = Step1ModelFromRotation(R21_seed, corrs, seed_inliers);
-    s1.score = ScoreStep1(corrs, s1.model, opt.step1.pixel_threshold_px, DegToRad(opt.step1.normal_threshold_deg), &s1.inliers);
+    s1.score = ScoreStep1(corrs, s1.model, opt.step1.pixel_threshold_px, DegToRad(opt.step1.normal_threshold_deg), &s1.inliers,
+                          opt.step1.depth_threshold_px);
     s1.ransac_score = s1.score;
     for (char c : s1.inliers) s1.num_inliers += c ? 1 : 0;
     s1.ok = s1.num_inliers >= opt.step1.min_inliers;
@@ -181,7 +182,7 @@ void SolveAfterStep1(const Correspondences& corrs, const SolverOptions& opt, Sol
       m1.angles = PhiTheta{jm.euler.phi, jm.euler.theta};
       m1.offset = jm.offset;
       const double s1 = ScoreStep1(corrs, m1, opt.step1.pixel_threshold_px,
-                                   DegToRad(opt.step1.normal_threshold_deg), &pin);
+                                   DegToRad(opt.step1.normal_threshold_deg), &pin, opt.step1.depth_threshold_px);
       const double s2 = ScoreReflections(corrs, R, jm.g1, jm.g2,
                                          DegToRad(opt.step2.reflection_threshold_deg), &rin);
       const double s2_before =
