@@ -8,19 +8,29 @@
 
 namespace reflpose {
 
-bool MedianPointOffset(const std::vector<PixelNormalCorr>& rows, const Mat3& A, Vec3* t) {
-  std::vector<double> e[3];
+void PointResiduals(const std::vector<PixelNormalCorr>& rows, const Mat3& A, std::vector<Vec3>* res) {
+  res->clear();
   for (const PixelNormalCorr& c : rows) {
-    if (!c.HasDepth()) continue;
-    const Vec3 r = Point1(c) - A * Point2(c);
-    for (int k = 0; k < 3; ++k) e[k].push_back(r[k]);
+    if (c.HasDepth()) res->push_back(Point1(c) - A * Point2(c));
   }
-  if (e[0].size() < 4) return false;
+}
+
+bool MedianOffset(const std::vector<Vec3>& res, Vec3* t, std::vector<double>* scratch) {
+  if (res.size() < 4) return false;
   for (int k = 0; k < 3; ++k) {
-    std::nth_element(e[k].begin(), e[k].begin() + e[k].size() / 2, e[k].end());
-    (*t)[k] = e[k][e[k].size() / 2];
+    scratch->clear();
+    for (const Vec3& r : res) scratch->push_back(r[k]);
+    std::nth_element(scratch->begin(), scratch->begin() + scratch->size() / 2, scratch->end());
+    (*t)[k] = (*scratch)[scratch->size() / 2];
   }
   return true;
+}
+
+bool MedianPointOffset(const std::vector<PixelNormalCorr>& rows, const Mat3& A, Vec3* t) {
+  std::vector<Vec3> res;
+  std::vector<double> scratch;
+  PointResiduals(rows, A, &res);
+  return MedianOffset(res, t, &scratch);
 }
 
 bool FitPointTransform(const std::vector<Vec3>& P1, const std::vector<Vec3>& P2, const std::vector<double>& w, Mat3* A,

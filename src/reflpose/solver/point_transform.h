@@ -37,8 +37,12 @@ inline Mat3 PointTransformOfG21(const Mat3& G21) { return G21.inverse().transpos
 inline Vec3 Point1(const PixelNormalCorr& c) { return Vec3(c.uv1.x(), c.uv1.y(), c.d1); }
 inline Vec3 Point2(const PixelNormalCorr& c) { return Vec3(c.uv2.x(), c.uv2.y(), c.d2); }
 
-// Per-axis median of P1 - A P2 over the rows with depth (the robust offset t of a model);
-// false with fewer than 4 such rows.
+// The residuals P1 - A P2 of the rows with depth, in row order, into *res (cleared first).
+void PointResiduals(const std::vector<PixelNormalCorr>& rows, const Mat3& A, std::vector<Vec3>* res);
+// Per-axis median of residuals (the robust offset t of a model); scratch is reused storage.
+// False with fewer than 4 residuals.
+bool MedianOffset(const std::vector<Vec3>& res, Vec3* t, std::vector<double>* scratch);
+// Both: the median offset of P1 - A P2 over the rows with depth.
 bool MedianPointOffset(const std::vector<PixelNormalCorr>& rows, const Mat3& A, Vec3* t);
 
 // Weighted linear least squares of P1 = A P2 + t (12 unknowns); false when degenerate.

@@ -1,6 +1,5 @@
 #include "reflpose/solver/scores.h"
 
-#include <algorithm>
 #include <cmath>
 
 #include "reflpose/core/gbr.h"
@@ -42,22 +41,14 @@ double ScoreStep1(const Correspondences& corrs, const Step1Model& m, double t_pi
   // and per objective evaluation of the alignment's refinement), their per-axis median t.
   thread_local std::vector<Vec3> dres;
   thread_local std::vector<double> daxis;
-  dres.clear();
+  dres.clear();  // stays empty without depth (indexed below only when depth)
   Vec3 t = Vec3::Zero();
   bool depth = false;
   if (t_depth_px > 0.0) {
     const Mat3 A = PointTransformOfG21(m.G21);
     if (A.allFinite()) {
-      for (const PixelNormalCorr& c : corrs.pixel_normal) {
-        if (c.HasDepth()) dres.push_back(Point1(c) - A * Point2(c));
-      }
-      depth = dres.size() >= 4;
-      for (int k = 0; depth && k < 3; ++k) {
-        daxis.clear();
-        for (const Vec3& r : dres) daxis.push_back(r[k]);
-        std::nth_element(daxis.begin(), daxis.begin() + daxis.size() / 2, daxis.end());
-        t[k] = daxis[daxis.size() / 2];
-      }
+      PointResiduals(corrs.pixel_normal, A, &dres);
+      depth = MedianOffset(dres, &t, &daxis);
     }
   }
   const double id = depth ? 1.0 / (t_depth_px * t_depth_px) : 0.0;
