@@ -119,7 +119,8 @@ struct BenchMatchArgs {
   std::vector<double> refine_etas = RmAlignOptions{}.refine_identity_etas_deg;
   int refine_starts = RmAlignOptions{}.refine_starts, refine_evals = RmAlignOptions{}.refine_max_evals,
       refine_restarts = RmAlignOptions{}.refine_restarts, refine_texels = RmAlignOptions{}.refine_texels,
-      refine_rows = RmAlignOptions{}.refine_rows;
+      refine_rows = RmAlignOptions{}.refine_rows, refine_screen_evals = RmAlignOptions{}.refine_screen_evals,
+      refine_keep = RmAlignOptions{}.refine_keep;
   std::vector<double> scales{1.0};
   std::string align_score = "absdiff";
 };
@@ -224,6 +225,8 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.rm_align.refine_restarts = a.refine_restarts;
   o.matcher.rm_align.refine_texels = a.refine_texels;
   o.matcher.rm_align.refine_rows = a.refine_rows;
+  o.matcher.rm_align.refine_screen_evals = a.refine_screen_evals;
+  o.matcher.rm_align.refine_keep = a.refine_keep;
   const auto res = RunMatchBench(a.pairs, o, [](const MatchBenchPair& p, int i, int n) {
     std::fprintf(stderr, "[%d/%d] %s: %d pixel matches (precision %s), %d RM matches (precision %.3f), %.0f ms", i, n,
                  p.name.c_str(), p.matches, p.correct < 0 ? "n/a" : std::to_string(p.precision).substr(0, 5).c_str(),
@@ -232,7 +235,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     else if (!p.solver_message.empty()) std::fprintf(stderr, ", not solved: %s", p.solver_message.c_str());
     std::fprintf(stderr, "\n");
   });
-  double prec = 0.0, m = 0.0, t = 0.0, rprec = 0.0, rm = 0.0;
+  double prec = 0.0, m = 0.0, t = 0.0, rprec = 0.0, rm = 0.0, tf = 0.0, ts1 = 0.0, tsw = 0.0, trf = 0.0;
   int with = 0, rwith = 0, with_gt = 0, unsolved = 0;
   double vm = 0.0, vprec = 0.0;  // step-1 inliers (geometrically verified matches)
   int vpairs = 0, vwith = 0, v200 = 0;
@@ -242,6 +245,10 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     m += p.matches;
     rm += p.rm_matches;
     t += p.time_s;
+    tf += p.time_features_s;
+    ts1 += p.time_step1_s;
+    tsw += p.time_sweep_s;
+    trf += p.time_refine_s;
     if (p.correct >= 0) {
       ++with_gt;
       if (p.matches) { prec += p.precision; ++with; }
@@ -259,7 +266,8 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     }
     nlohmann::json row = {{"pair", p.name}, {"matches", p.matches}, {"correct", p.correct}, {"precision", p.precision},
                           {"rm_matches", p.rm_matches}, {"rm_correct", p.rm_correct}, {"rm_precision", p.rm_precision},
-                          {"time_s", p.time_s}, {"match_note", p.match_note}};
+                          {"time_s", p.time_s}, {"time_features_s", p.time_features_s}, {"time_step1_s", p.time_step1_s},
+                          {"time_sweep_s", p.time_sweep_s}, {"time_refine_s", p.time_refine_s}, {"match_note", p.match_note}};
     if (p.verified >= 0) {
       row["step1_inliers"] = p.verified;
       row["step1_inliers_correct"] = p.verified_correct;
@@ -315,13 +323,16 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     std::printf("  reflection (%s): mean matches %.1f, mean precision within %.0f deg (pairs with matches) %.4f, %d pairs without matches\n",
                 a.rm_matcher.c_str(), rm / n, o.correct_rm_deg, mean_rprec, static_cast<int>(res.size()) - rwith);
   }
-  std::printf("  mean features + matching %.0f ms per pair\n", 1e3 * t / n);
+  std::printf("  mean features + matching %.0f ms per pair (features %.0f, step 1 %.0f, RM sweep %.0f, RM refinement %.0f, "
+              "the rest of the matching %.0f)\n",
+              1e3 * t / n, 1e3 * tf / n, 1e3 * ts1 / n, 1e3 * tsw / n, 1e3 * trf / n, 1e3 * (t - tf - ts1 - tsw - trf) / n);
   j["summary"] = {{"pairs", res.size()}, {"mean_matches", m / n}, {"mean_precision", mean_prec},
                   {"pairs_without_matches", with_gt - with}, {"pairs_with_pixel_ground_truth", with_gt},
                   {"mean_rm_matches", rm / n}, {"mean_rm_precision", mean_rprec},
                   {"pairs_without_rm_matches", static_cast<int>(res.size()) - rwith},
                   {"model", a.model}, {"model_rmap", a.model_rmap}, {"rm_matcher", a.rm_matcher}, {"align_score", a.align_score}, {"seed", a.seed}, {"gbr", o.distort}, {"noise_deg", o.noise_deg},
-                  {"mean_time_s", t / n}};
+                  {"mean_time_s", t / n}, {"mean_time_features_s", tf / n}, {"mean_time_step1_s", ts1 / n},
+                  {"mean_time_sweep_s", tsw / n}, {"mean_time_refine_s", trf / n}};
   if (vpairs) {
     j["summary"]["step1_pairs"] = vpairs;
     j["summary"]["mean_step1_inliers"] = vm / vpairs;
@@ -540,6 +551,8 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--refine-restarts", m->refine_restarts, "align refinement: restarts per start while the score improves")->check(CLI::NonNegativeNumber)->capture_default_str();
   ms->add_option("--refine-texels", m->refine_texels, "align refinement: RM texels scored per evaluation")->check(CLI::PositiveNumber)->capture_default_str();
   ms->add_option("--refine-rows", m->refine_rows, "align refinement: pixel + 3D rows scored per evaluation")->check(CLI::PositiveNumber)->capture_default_str();
+  ms->add_option("--refine-screen-evals", m->refine_screen_evals, "align refinement: > 0 screens every start with this many evaluations and continues only the --refine-keep best (0 = all starts get the full budget)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_option("--refine-keep", m->refine_keep, "align refinement: starts continued after the screening")->check(CLI::PositiveNumber)->capture_default_str();
   ms->add_flag("--diagnose", m->diagnose, "align matcher: per-pair step-1 angles and G21 against the truth and the sweep score at the chosen eta, the true eta and the true transfer (JSON \"diagnostics\")");
   ms->add_option("--max-pairs", m->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
   ms->add_option("--spread-fraction", m->spread_fraction, "candidate-spread filter fraction")->capture_default_str();

@@ -38,8 +38,10 @@ struct EstimateOptions {
   bool normalize_intensity = true; // divide both images by one common scale (median object luminance)
   int threads = 2;                 // torch threads (single view and features)
   // Differs from the matcher's defaults: no depth in step 1 (matcher.integrate_depth = false,
-  // solver.step1.depth_threshold_px = 0) and the alignment refinement's pixel weight 1. On
-  // predicted normals the integrated depth did not help (docs/estimate.md, "Depth in step 1").
+  // solver.step1.depth_threshold_px = 0), the alignment refinement's pixel weight 1 and its full
+  // search from every start (matcher.rm_align.refine_screen_evals = 0). On predicted normals the
+  // integrated depth did not help (docs/estimate.md, "Depth in step 1"); the screening was
+  // chosen on ground-truth normals (docs/matching.md, "Speed") and not measured here.
   EstimateOptions();
   std::string Check() const;       // empty when valid
 };

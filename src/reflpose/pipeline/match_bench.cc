@@ -202,6 +202,10 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     MatchBenchPair p;
     p.name = d.filename().string();
     p.time_s = r.time_features_s + r.time_match_s;
+    p.time_features_s = r.time_features_s;
+    p.time_step1_s = r.time_step1_s;
+    p.time_sweep_s = r.time_sweep_s;
+    p.time_refine_s = r.time_refine_s;
     p.matches = static_cast<int>(r.corrs.pixel_normal.size());
     p.match_note = r.note;
     if (has_dense) {

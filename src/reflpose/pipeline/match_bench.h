@@ -83,6 +83,7 @@ struct MatchBenchPair {
   int rm_correct = 0;     // within correct_rm_deg (from the GBRs applied and gt.json's R21)
   double rm_precision = 0.0;
   double time_s = 0.0;    // features + matching (both kinds) [s]
+  double time_features_s = 0.0, time_step1_s = 0.0, time_sweep_s = 0.0, time_refine_s = 0.0;  // parts of time_s [s]
   bool solved = false;    // solve: eta resolved
   double rotation_error_deg = -1.0;  // solve: geodesic error of R21 (-1 when not solved)
   std::string solver_message;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <limits>
 #include <memory>
 #include <stdexcept>
@@ -99,8 +100,8 @@ SimilarityGate Step1Gate(const Step1Model& m, const FeatureMatrix& P1, const Cro
 // ScoreStep1) + |d|^2 / prior^2, among facing positions whose four bilinear neighbours are inside
 // view 2's mask. Returns the number of rows moved; *shift sums their displacements [crop px].
 int MovePositionsToModel(const Step1Model& m, const std::vector<char>& inliers, const Image& n2, const Image& mask2,
-                         const Crop& crop2, double window, double step, double tp, double tn, double prior,
-                         Correspondences* corrs, std::vector<Vec2>* px2, double* shift) {
+                         const Image& depth2, const Crop& crop2, double window, double step, double tp, double tn,
+                         double prior, Correspondences* corrs, std::vector<Vec2>* px2, double* shift) {
   const Mat3 G12 = m.G21.inverse();
   const double ip = 1.0 / (tp * tp), in = 1.0 / (tn * tn), ipr = prior > 0 ? 1.0 / (prior * prior) : 0.0;
   const int k = static_cast<int>(std::floor(window / step + 1e-9));
@@ -142,6 +143,15 @@ int MovePositionsToModel(const Step1Model& m, const std::vector<char>& inliers, 
       (*px2)[i] = best_p;
       c.uv2 = crop2.ToInput(best_p);
       c.n2 = best_n;
+      // A row with depth takes view 2's depth at its new position (none when it cannot be read).
+      if (c.HasDepth()) {
+        double z2;
+        if (!depth2.empty() && SampleMaskedDepth(depth2, mask2, best_p.x(), best_p.y(), &z2)) {
+          c.d2 = z2 * crop2.side / crop2.size;
+        } else {
+          c.d1 = c.d2 = std::numeric_limits<double>::quiet_NaN();
+        }
+      }
     }
   }
   return moved;
@@ -300,8 +310,17 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   // Depth of each crop's normals integrated on its own (input px: x side / size), for step 1.
   Image D1, D2;
   if (o.integrate_depth) {
-    D1 = IntegrateNormals(c1.normals, c1.mask);
-    D2 = IntegrateNormals(c2.normals, c2.mask);
+    // The two crops at once (each a sparse solve of its own).
+    std::exception_ptr e1, e2;  // an exception must not leave an OpenMP section
+#pragma omp parallel sections num_threads(2)
+    {
+#pragma omp section
+      try { D1 = IntegrateNormals(c1.normals, c1.mask); } catch (...) { e1 = std::current_exception(); }
+#pragma omp section
+      try { D2 = IntegrateNormals(c2.normals, c2.mask); } catch (...) { e2 = std::current_exception(); }
+    }
+    if (e1) std::rethrow_exception(e1);
+    if (e2) std::rethrow_exception(e2);
   }
   auto rows_of = [&](const std::vector<DenseMatch>& m, MatchResult* out) {
     out->corrs.pixel_normal.clear();
@@ -333,15 +352,22 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     t = std::chrono::steady_clock::now();
     const std::string bad = o.align_solver.Check();
     if (!bad.empty()) throw std::invalid_argument("invalid solver options: " + bad);
-    r.step1 = RunStep1(UnitRows(r.corrs), o.align_solver.step1);
+    // Step 1's hypotheses scored on the matcher's threads (the result does not depend on them).
+    Step1Options step1_options = o.align_solver.step1;
+    step1_options.threads = std::max(1, o.threads);
+    auto t1 = std::chrono::steady_clock::now();
+    r.step1 = RunStep1(UnitRows(r.corrs), step1_options);
+    r.time_step1_s += Since(t1);
     for (int round = 0; round < o.position_rounds && r.step1.ok; ++round) {
       const double tp = o.align_solver.step1.pixel_threshold_px, tn = DegToRad(o.align_solver.step1.normal_threshold_deg);
       Correspondences moved = r.corrs;
       std::vector<Vec2> moved_px2 = r.px2;
       double shift = 0.0;
-      const int n = MovePositionsToModel(r.step1.model, r.step1.inliers, c2.normals, c2.mask, r.crop2, o.position_window,
+      const int n = MovePositionsToModel(r.step1.model, r.step1.inliers, c2.normals, c2.mask, D2, r.crop2, o.position_window,
                                          o.position_step, tp, tn, o.position_prior_px, &moved, &moved_px2, &shift);
-      Step1Result s1 = RunStep1(UnitRows(moved), o.align_solver.step1);
+      t1 = std::chrono::steady_clock::now();
+      Step1Result s1 = RunStep1(UnitRows(moved), step1_options);
+      r.time_step1_s += Since(t1);
       if (!s1.ok) break;
       r.corrs.pixel_normal = std::move(moved.pixel_normal);
       r.px2 = std::move(moved_px2);
@@ -360,7 +386,9 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         g.crop2 = r.crop2;
         rows_of(gm, &g);
         const Step1Model gate_model = r.step1.model;
-        Step1Result s1 = RunStep1(UnitRows(g.corrs), o.align_solver.step1);
+        t1 = std::chrono::steady_clock::now();
+        Step1Result s1 = RunStep1(UnitRows(g.corrs), step1_options);
+        r.time_step1_s += Since(t1);
         if (!s1.ok) {
           guided_note = "guided re-matching round " + std::to_string(round + 1) + " not used (step 1 failed on its " +
                         std::to_string(gm.size()) + " rows: " + s1.message + ")";
@@ -406,7 +434,9 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         r.time_match_s += Since(t);
         return;
       }
+      auto ts = std::chrono::steady_clock::now();
       r.align = AlignRmsOverEta(s1.model, rm1, rm2, o.rm_align);
+      r.time_sweep_s = Since(ts);
       std::string refine_note;
       if (o.rm_align.refine) {
         // All nine parameters from the sweep's maxima: step 1's (phi, theta) may be far off.
@@ -418,7 +448,9 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         in.t_depth_px = o.align_solver.step1.depth_threshold_px;
         Step1Model refined;
         const double eta0 = r.align.eta;
+        ts = std::chrono::steady_clock::now();
         RmAlignResult ra = RefineRmAlignment(s1.model, r.align, rm1, rm2, in, o.rm_align, &refined);
+        r.time_refine_s = Since(ts);
         if (ra.refined) {
           std::vector<char> inl;
           const double g = ScoreStep1(rows, refined, in.t_pixel_px, in.t_normal_rad, &inl, in.t_depth_px);

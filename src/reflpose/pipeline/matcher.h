@@ -100,6 +100,9 @@ struct MatchResult {
   Step1Result step1;                      // step 1 (align_solver) on the final pixel rows, reusable by
                                           // SolveFromStep1; ok = false when neither "align" nor guided
   double time_crop_s = 0, time_rm_s = 0, time_features_s = 0, time_match_s = 0;  // [s]
+  // Parts of time_match_s [s]: step 1 on the pixel rows (all its runs: position refinement and
+  // guided re-matching included), the RM alignment's eta sweep, and its refinement.
+  double time_step1_s = 0, time_sweep_s = 0, time_refine_s = 0;
 };
 
 // Throws std::invalid_argument with a one-line reason: sizes differ between image, mask

@@ -315,6 +315,24 @@ TEST_F(Matcher, PositionRefinementMovesInliersTowardTheTruth) {
   EXPECT_LE(moved.position_shift_px, 2.0 * std::sqrt(2.0) * o.position_window);  // two rounds within the window
   const double before = mean_error(plain), after = mean_error(moved);
   EXPECT_LT(after, 0.95 * before) << "mean view-2 position error of the inliers " << before << " -> " << after << " px";
+  // The moved rows take view 2's depth at their new positions: the inliers' depth offsets
+  // d1 - d2 (one constant for this shift, each view integrated on its own) tighten with them.
+  auto depth_spread = [](const MatchResult& r) {
+    std::vector<double> off;
+    for (size_t i = 0; i < r.corrs.pixel_normal.size(); ++i) {
+      const PixelNormalCorr& c = r.corrs.pixel_normal[i];
+      if (r.step1.inliers[i] && c.HasDepth()) off.push_back(c.d1 - c.d2);
+    }
+    if (off.size() < 20) return 1e9;
+    std::sort(off.begin(), off.end());
+    const double med = off[off.size() / 2];
+    double s = 0.0;
+    for (double v : off) s += std::abs(v - med);
+    return s / off.size();
+  };
+  const double spread_before = depth_spread(plain), spread_after = depth_spread(moved);
+  EXPECT_LT(spread_before, 1e8);
+  EXPECT_LT(spread_after, 0.95 * spread_before) << "mean |d1 - d2 - median| " << spread_before << " -> " << spread_after << " px";
 }
 
 TEST_F(Matcher, BadInputs) {

@@ -28,6 +28,22 @@ struct Texel {
   Vec2 px;
 };
 
+// The texel map of TransferReflectionNormal with its matrices formed once per transfer (the
+// same products as GbrUndistort / GbrDistort, so the same rounding).
+struct Transfer {
+  Mat3 G1T, Rt, G2iT;
+  Transfer(const Gbr& g1, const Mat3& R21, const Gbr& g2)
+      : G1T(GbrMatrix(g1).transpose()), Rt(R21.transpose()), G2iT(GbrInverseTranspose(g2)) {}
+  std::optional<Vec3> operator()(const Vec3& n1_distorted) const {
+    const Vec3 l2 = Rt * Reflect<double>((G1T * n1_distorted).normalized());
+    const Vec3 h = l2 + OmegaO();
+    if (h.norm() < 1e-6) return std::nullopt;
+    const Vec3 n2 = (G2iT * h.normalized()).normalized();
+    if (n2.z() >= -1e-6) return std::nullopt;  // not visible in view 2
+    return n2;
+  }
+};
+
 struct EtaScore {
   double corr = -1.0;
   int overlap = 0;
@@ -41,12 +57,14 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   sc.plausible = true;
   double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
   int n = 0;
+  const Transfer transfer(g1, R21, g2);
   for (size_t k = 0; k < t1.size(); ++k) {
-    const std::optional<Vec3> t = TransferReflectionNormal(t1[k].n, g1, R21, g2);
+    const std::optional<Vec3> t = transfer(t1[k].n);
     if (!t) continue;
     const Vec3& n2 = *t;
-    if (rm2.LookupConfidence(n2) < o.min_confidence) continue;
-    const Vec3 e = rm2.Lookup(n2);
+    float conf = 0.0f;
+    const Vec3 e = rm2.LookupWithConfidence(n2, &conf);
+    if (conf < o.min_confidence) continue;
     for (int ch = 0; ch < 3; ++ch) {
       const double x = t1[k].value(ch), y = std::log1p(std::max(e(ch), 0.0) / c2);
       sx += x; sy += y; sxx += x * x; syy += y * y; sxy += x * y;
@@ -148,7 +166,8 @@ bool ModelOfTransfer(const Mat3& R21, const Gbr& g1, const Gbr& g2, const Corres
   if (!NormalizeG21(&m->G21, &m->angles)) return false;
   std::vector<double> res;
   res.reserve(rows.pixel_normal.size());
-  for (const PixelNormalCorr& c : rows.pixel_normal) res.push_back(PixelResidual(c.uv1, c.uv2, m->angles.phi, m->angles.theta, 0.0));
+  const PixelLine line(m->angles.phi, m->angles.theta);
+  for (const PixelNormalCorr& c : rows.pixel_normal) res.push_back(line.Residual(c.uv1, c.uv2, 0.0));
   if (res.empty()) return false;
   std::nth_element(res.begin(), res.begin() + res.size() / 2, res.end());
   m->offset = res[res.size() / 2];
@@ -186,13 +205,7 @@ std::vector<Texel> SampleTexels(const RmGrid& rm1, const RmGrid& rm2, const RmAl
 }  // namespace
 
 std::optional<Vec3> TransferReflectionNormal(const Vec3& n1_distorted, const Gbr& g1, const Mat3& R21, const Gbr& g2) {
-  const Mat3 Rt = R21.transpose();  // materialised, as before the helper existed (same rounding)
-  const Vec3 l2 = Rt * Reflect<double>(GbrUndistort(n1_distorted, g1));
-  const Vec3 h = l2 + OmegaO();
-  if (h.norm() < 1e-6) return std::nullopt;
-  const Vec3 n2 = GbrDistort(h.normalized(), g2);
-  if (n2.z() >= -1e-6) return std::nullopt;  // not visible in view 2
-  return n2;
+  return Transfer(g1, R21, g2)(n1_distorted);
 }
 
 RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& o) {
@@ -204,18 +217,25 @@ RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1, const RmGr
 
   const int nc = static_cast<int>(std::lround(360.0 / o.coarse_step_deg));
   r.sweep.assign(nc, -1.0);
+  // Every eta is scored independently (in parallel); the best is then taken in eta order.
+  std::vector<EtaScore> coarse(nc);
+#pragma omp parallel for schedule(static)
+  for (int k = 0; k < nc; ++k) coarse[k] = Score(m, DegToRad(k * o.coarse_step_deg), t1, rm2, c2, o, nullptr);
   int best = -1;
   for (int k = 0; k < nc; ++k) {
-    const EtaScore sc = Score(m, DegToRad(k * o.coarse_step_deg), t1, rm2, c2, o, nullptr);
-    r.sweep[k] = sc.corr;
-    r.plausible_etas += sc.plausible ? 1 : 0;
+    r.sweep[k] = coarse[k].corr;
+    r.plausible_etas += coarse[k].plausible ? 1 : 0;
     if (r.sweep[k] > -1.0 && (best < 0 || r.sweep[k] > r.sweep[best])) best = k;
   }
   if (best < 0) return r;
   double best_eta = best * o.coarse_step_deg, best_c = r.sweep[best];
-  for (double e = best_eta - o.coarse_step_deg; e <= best_eta + o.coarse_step_deg + 1e-9; e += o.fine_step_deg) {
-    const double c = Score(m, DegToRad(e), t1, rm2, c2, o, nullptr).corr;
-    if (c > best_c) { best_c = c; best_eta = e; }
+  std::vector<double> fine_etas;
+  for (double e = best_eta - o.coarse_step_deg; e <= best_eta + o.coarse_step_deg + 1e-9; e += o.fine_step_deg) fine_etas.push_back(e);
+  std::vector<double> fine(fine_etas.size());
+#pragma omp parallel for schedule(static)
+  for (int k = 0; k < static_cast<int>(fine_etas.size()); ++k) fine[k] = Score(m, DegToRad(fine_etas[k]), t1, rm2, c2, o, nullptr).corr;
+  for (size_t k = 0; k < fine_etas.size(); ++k) {
+    if (fine[k] > best_c) { best_c = fine[k]; best_eta = fine_etas[k]; }
   }
   for (int k = 0; k < nc; ++k) {
     double d = std::abs(k * o.coarse_step_deg - best_eta);
@@ -308,8 +328,25 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
   // Each start is independent (and deterministic): in parallel, the best taken in start order.
   std::vector<V9> xs(starts.size());
   std::vector<double> fs(starts.size(), -1e9);
+  std::vector<int> go_on;  // the starts that get the full budget
+  if (o.refine_screen_evals > 0 && static_cast<int>(starts.size()) > o.refine_keep) {
+    // Screening: a short search from every start; the refine_keep best (ties in start order) go on
+    // from where it ended.
 #pragma omp parallel for schedule(dynamic)
-  for (int k = 0; k < static_cast<int>(starts.size()); ++k) {
+    for (int k = 0; k < static_cast<int>(starts.size()); ++k) {
+      xs[k] = NelderMeadMax<9>(objective, starts[k], step, o.refine_screen_evals, &fs[k]);
+    }
+    std::vector<int> order(starts.size());
+    for (size_t k = 0; k < order.size(); ++k) order[k] = static_cast<int>(k);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return fs[a] > fs[b]; });
+    go_on.assign(order.begin(), order.begin() + std::max(0, o.refine_keep));
+    for (int k : go_on) starts[k] = xs[k];
+  } else {
+    for (size_t k = 0; k < starts.size(); ++k) go_on.push_back(static_cast<int>(k));
+  }
+#pragma omp parallel for schedule(dynamic)
+  for (int q = 0; q < static_cast<int>(go_on.size()); ++q) {
+    const int k = go_on[q];
     double f = 0.0;
     V9 x = NelderMeadMax<9>(objective, starts[k], step, o.refine_max_evals, &f);
     // Restarts from the optimum with a fresh simplex (Nelder-Mead stalls on flat stretches).
@@ -320,8 +357,11 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
       if (f2 > f) { x = x2; f = f2; }
       if (!better) break;
     }
-    xs[k] = x;
-    fs[k] = f;
+    // A continued start keeps its screening optimum when the search from it found nothing better.
+    if (f >= fs[k] || o.refine_screen_evals <= 0) {
+      xs[k] = x;
+      fs[k] = f;
+    }
   }
   for (size_t k = 0; k < starts.size(); ++k) {
     if (fs[k] > best_f) { best_f = fs[k]; best_x = xs[k]; }

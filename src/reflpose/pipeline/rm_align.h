@@ -39,6 +39,10 @@ struct RmAlignOptions {
   int refine_max_evals = 400;    // objective evaluations per start (Nelder-Mead), half per restart
                                  // (600 before: same accuracy on the validation split, 1.5x the time)
   int refine_restarts = 3;       // restarts from the optimum with a fresh simplex while it improves
+  int refine_screen_evals = 150; // > 0: every start first gets this many evaluations, and only the
+                                 // refine_keep best go on (full budget and restarts from there); 0: all
+                                 // do (before: same accuracy on the validation split, 1.5x the time)
+  int refine_keep = 4;           // starts continued after the screening
   int refine_texels = 400;       // RM1 texels scored during the search (the final rows use max_texels)
   double refine_sreg_exponent = 0.02;  // the s_reg prior's exponent during the search (the sweep's 0.1
                                        // costs the true GBRs of sigma 0.5 about 15% of the score)
@@ -85,7 +89,8 @@ struct RmRefineInput {
 // Refines the sweep's answer: from each of the refine_starts best local maxima of
 // sweep.sweep (eta, and the decomposition of step 1's G21 there) and from undistorted starts
 // (G1 = G2 = I, step 1's (phi, theta), eta in refine_identity_etas_deg), a Nelder-Mead search
-// (with up to refine_restarts restarts) over (phi, eta, theta, mu1, nu1, log lambda1, mu2, nu2,
+// (screened: refine_screen_evals evaluations from every start, then the refine_keep best go on
+// with refine_max_evals and up to refine_restarts restarts) over (phi, eta, theta, mu1, nu1, log lambda1, mu2, nu2,
 // log lambda2) maximises
 //   RM agreement (as in the sweep, with the s_reg^refine_sreg_exponent prior) + refine_pixel_weight x g1
 // (step 1's soft score of the pixel + 3D rows under the combined transform of the

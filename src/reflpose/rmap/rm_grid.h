@@ -23,6 +23,8 @@ struct RmGrid {
   // clamped to the rim). Texels off the disk are never used.
   Vec3 Lookup(const Vec3& n) const;
   float LookupConfidence(const Vec3& n) const;
+  // Both at once (one disk mapping, one pass over the four texels; equal to the two calls).
+  Vec3 LookupWithConfidence(const Vec3& n, float* confidence) const;
 };
 
 // An empty grid of the given layout and size (rgb and confidence 0).

@@ -1,7 +1,8 @@
+find_package(OpenMP REQUIRED)
 reflpose_module(solver
   SOURCES options.cc combined_transform.cc decomposition.cc scores.cc step1.cc step2.cc
           joint_refine.cc translation.cc no_rm.cc two_step.cc synthetic.cc point_transform.cc
-  DEPS reflpose_core Ceres::ceres)
+  DEPS reflpose_core Ceres::ceres OpenMP::OpenMP_CXX)
 
 reflpose_test(solver_test
   SOURCES combined_transform_test.cc decomposition_test.cc cost_functions_test.cc

@@ -12,10 +12,18 @@ namespace reflpose {
 
 // Pixel residual u1 cos(phi) + v1 sin(phi) - (u2 cos(theta) + v2 sin(theta)) - offset.
 // The offset absorbs the translation, so pixel pairs need no centring. [px]
+// PixelLine holds the four sines and cosines for loops over many rows (the same value).
+struct PixelLine {
+  double cp, sp, ct, st;
+  PixelLine(double phi, double theta)
+      : cp(std::cos(phi)), sp(std::sin(phi)), ct(std::cos(theta)), st(std::sin(theta)) {}
+  double Residual(const Vec2& uv1, const Vec2& uv2, double offset) const {
+    return uv1.x() * cp + uv1.y() * sp - uv2.x() * ct - uv2.y() * st - offset;
+  }
+};
 inline double PixelResidual(const Vec2& uv1, const Vec2& uv2, double phi, double theta,
                             double offset) {
-  return uv1.x() * std::cos(phi) + uv1.y() * std::sin(phi) - uv2.x() * std::cos(theta) -
-         uv2.y() * std::sin(theta) - offset;
+  return PixelLine(phi, theta).Residual(uv1, uv2, offset);
 }
 
 struct PhiTheta {

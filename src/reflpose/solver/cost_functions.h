@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstring>
 
 #include "reflpose/core/gbr.h"
 #include "reflpose/core/reflection.h"
@@ -43,6 +44,27 @@ ModelMatrices<T> MakeModelMatrices(const T* x) {
   return m;
 }
 
+// The last value computed from a parameter block, per thread: every residual block of one
+// problem evaluates the same x (Ceres seeds the same Jets for each), so what depends on x alone
+// is formed once per evaluation instead of once per row. The key is compared byte for byte (a
+// mismatch only recomputes), so the result is the one computed afresh.
+template <typename T, typename Value>
+struct ParamCache {
+  bool valid = false;
+  unsigned char key[sizeof(T) * kNumParams];  // the bytes of x
+  Value value;
+  template <typename F>
+  const Value& Get(const T* x, F make) {
+    const void* bytes = static_cast<const void*>(x);
+    if (!valid || std::memcmp(key, bytes, sizeof(key)) != 0) {
+      value = make(x);
+      std::memcpy(key, bytes, sizeof(key));
+      valid = true;
+    }
+    return value;
+  }
+};
+
 template <typename T>
 Eigen::Matrix<T, 3, 1> Normalized(const Eigen::Matrix<T, 3, 1>& v) {
   using std::sqrt;
@@ -56,17 +78,35 @@ struct PixelNormalResidual {
       : c_(c), sw_(std::sqrt(weight)), pw_(pixel_weight) {}
 
   template <typename T>
-  bool operator()(const T* x, T* r) const {
+  struct Terms {  // what depends on x alone
+    Eigen::Matrix<T, 3, 3> G21, G12;
+    T cp, sp, ct, st;
+  };
+
+  template <typename T>
+  static Terms<T> MakeTerms(const T* x) {
     using std::cos;
     using std::sin;
     const ModelMatrices<T> m = MakeModelMatrices(x);
-    const Eigen::Matrix<T, 3, 3> G21 = m.G1iT * m.R21 * m.G2T;
-    const Eigen::Matrix<T, 3, 3> G12 = m.G2iT * m.R21.transpose() * m.G1T;
-    const T p = T(c_.uv1.x()) * cos(x[kPhi]) + T(c_.uv1.y()) * sin(x[kPhi]) -
-                T(c_.uv2.x()) * cos(x[kTheta]) - T(c_.uv2.y()) * sin(x[kTheta]) - x[kOffset];
+    Terms<T> o;
+    o.G21 = m.G1iT * m.R21 * m.G2T;
+    o.G12 = m.G2iT * m.R21.transpose() * m.G1T;
+    o.cp = cos(x[kPhi]);
+    o.sp = sin(x[kPhi]);
+    o.ct = cos(x[kTheta]);
+    o.st = sin(x[kTheta]);
+    return o;
+  }
+
+  template <typename T>
+  bool operator()(const T* x, T* r) const {
+    thread_local ParamCache<T, Terms<T>> cache;
+    const Terms<T>& m = cache.Get(x, MakeTerms<T>);
+    const T p = T(c_.uv1.x()) * m.cp + T(c_.uv1.y()) * m.sp -
+                T(c_.uv2.x()) * m.ct - T(c_.uv2.y()) * m.st - x[kOffset];
     r[0] = T(sw_ * pw_) * p;
-    const Eigen::Matrix<T, 3, 1> a = Normalized<T>(G21 * c_.n2.cast<T>());
-    const Eigen::Matrix<T, 3, 1> b = Normalized<T>(G12 * c_.n1.cast<T>());
+    const Eigen::Matrix<T, 3, 1> a = Normalized<T>(m.G21 * c_.n2.cast<T>());
+    const Eigen::Matrix<T, 3, 1> b = Normalized<T>(m.G12 * c_.n1.cast<T>());
     for (int k = 0; k < 3; ++k) {
       r[1 + k] = T(sw_) * (T(c_.n1(k)) - a(k));
       r[4 + k] = T(sw_) * (T(c_.n2(k)) - b(k));
@@ -86,9 +126,15 @@ struct DepthResidual {
       : p1_(c.uv1.x(), c.uv1.y(), c.d1), p2_(c.uv2.x(), c.uv2.y(), c.d2), s_(std::sqrt(weight) * depth_weight) {}
 
   template <typename T>
-  bool operator()(const T* x, const T* t, T* r) const {
+  static Eigen::Matrix<T, 3, 3> MakeA(const T* x) {
     const ModelMatrices<T> m = MakeModelMatrices(x);
-    const Eigen::Matrix<T, 3, 3> A = m.G1T.transpose() * m.R21 * m.G2iT.transpose();
+    return m.G1T.transpose() * m.R21 * m.G2iT.transpose();
+  }
+
+  template <typename T>
+  bool operator()(const T* x, const T* t, T* r) const {
+    thread_local ParamCache<T, Eigen::Matrix<T, 3, 3>> cache;
+    const Eigen::Matrix<T, 3, 3>& A = cache.Get(x, MakeA<T>);
     const Eigen::Matrix<T, 3, 1> q = A * p2_.cast<T>();
     for (int k = 0; k < 3; ++k) r[k] = T(s_) * (T(p1_(k)) - q(k) - t[k]);
     return true;
@@ -116,7 +162,8 @@ struct ReflectionResidual {
 
   template <typename T>
   bool operator()(const T* x, T* r) const {
-    const ModelMatrices<T> m = MakeModelMatrices(x);
+    thread_local ParamCache<T, ModelMatrices<T>> cache;
+    const ModelMatrices<T>& m = cache.Get(x, MakeModelMatrices<T>);
     const Eigen::Matrix<T, 3, 1> a =
         TransferReflection<T>(m.G2T, m.R21, m.G1iT, c_.n2.cast<T>());
     const Eigen::Matrix<T, 3, 3> R12 = m.R21.transpose();

@@ -8,7 +8,7 @@ bool Positive(double x) { return std::isfinite(x) && x > 0.0; }
 }  // namespace
 
 std::string Step1Options::Check() const {
-  if (!ransac.Check()) return "step1.ransac: need 1 <= min_iterations <= max_iterations, 0 < confidence < 1";
+  if (!ransac.Check()) return "step1.ransac: need 1 <= min_iterations <= max_iterations, 0 < confidence < 1, threads >= 1";
   if (sample_size < 4) return "step1.sample_size must be >= 4";
   if (!Positive(pixel_threshold_px)) return "step1.pixel_threshold_px must be > 0";
   if (!Positive(normal_threshold_deg)) return "step1.normal_threshold_deg must be > 0";
@@ -19,6 +19,7 @@ std::string Step1Options::Check() const {
   if (refine_rounds < 0 || refine_max_iterations < 1) return "step1.refine_* out of range";
   if (!(gauge_eta_deg > 0.0 && gauge_eta_deg < 180.0)) return "step1.gauge_eta_deg must be in (0, 180)";
   if (min_inliers < 4) return "step1.min_inliers must be >= 4";
+  if (threads < 1) return "step1.threads must be >= 1";
   return "";
 }
 

@@ -24,6 +24,10 @@ struct Step1Options {
   // residual depth_weight * e [1/px] to the refit. depth_threshold_px = 0 ignores depth.
   double depth_threshold_px = 4.0;     // T_D [px]
   double depth_weight = 0.3;           // [1/px]
+  // Threads scoring the hypotheses (ransac.threads is set from it); the result does not depend
+  // on it. The refit stays on one thread: Ceres's per-thread partial sums would make its result
+  // vary in the last bits from run to run.
+  int threads = 1;
   std::string Check() const;           // empty when valid, else what is wrong
 };
 

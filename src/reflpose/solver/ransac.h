@@ -11,6 +11,11 @@
 // Never throws; returns the best model, its score and inliers, and the iteration count.
 // Stops early when the hard-inlier ratio makes further sampling pointless (the standard
 // confidence bound), never before min_iterations.
+// With RansacOptions::threads > 1 the hypotheses are estimated and scored in parallel batches
+// (Estimate and Score must then be safe to call concurrently): the samples are drawn in the
+// same order from the same seed and the results are taken in sample order under the same
+// stopping rule, so the result is the one of threads = 1; only up to a batch of hypotheses past
+// the stop is scored in vain.
 #pragma once
 
 #include <algorithm>
@@ -27,9 +32,11 @@ struct RansacOptions {
   int min_iterations = 50;    // hypotheses at least, before early stopping
   double confidence = 0.9999;  // probability of drawing one all-inlier sample
   uint64_t seed = 0;          // RNG seed for sampling
+  int threads = 1;            // OpenMP threads scoring hypotheses (the result does not depend on it;
+                              // RunStep1 sets it from Step1Options::threads)
   bool Check() const {
     return max_iterations >= 1 && min_iterations >= 0 && min_iterations <= max_iterations &&
-           confidence > 0.0 && confidence < 1.0;
+           confidence > 0.0 && confidence < 1.0 && threads >= 1;
   }
 };
 
@@ -85,6 +92,45 @@ RansacResult<typename Estimator::Model> Ransac(const Estimator& est,
   // With exactly one possible sample, one draw is enough.
   int needed = n == k ? 1 : opt.max_iterations;
   const int min_iterations = n == k ? 1 : opt.min_iterations;
+  if (opt.threads > 1) {
+    const int batch = 4 * opt.threads;
+    std::vector<std::vector<int>> samples(batch);
+    std::vector<std::vector<Model>> batch_models(batch);
+    std::vector<std::vector<double>> scores(batch);
+    std::vector<std::vector<std::vector<char>>> masks(batch);
+    int it = 0;
+    while (it < opt.max_iterations && !(it >= min_iterations && it >= needed)) {
+      // No more samples than the stopping rule could still ask for as it stands (it only
+      // changes with a better model, and a later batch draws the rest in the same order).
+      const int b = std::min({batch, opt.max_iterations - it, std::max(needed, min_iterations) - it});
+      for (int j = 0; j < b; ++j) RandomSample(n, k, &rng, &pool, &samples[j]);
+#pragma omp parallel for num_threads(opt.threads) schedule(dynamic)
+      for (int j = 0; j < b; ++j) {
+        batch_models[j].clear();
+        est.Estimate(samples[j], &batch_models[j]);
+        scores[j].resize(batch_models[j].size());
+        masks[j].resize(batch_models[j].size());
+        for (size_t q = 0; q < batch_models[j].size(); ++q) scores[j][q] = est.Score(batch_models[j][q], &masks[j][q]);
+      }
+      for (int j = 0; j < b; ++j, ++it) {
+        if (it >= min_iterations && it >= needed) break;
+        res.iterations = it + 1;
+        for (size_t q = 0; q < batch_models[j].size(); ++q) {
+          ++res.num_models;
+          const double s = scores[j][q];
+          if (!res.model || s > res.score) {
+            res.model = batch_models[j][q];
+            res.score = s;
+            res.inliers = masks[j][q];
+            res.num_inliers = static_cast<int>(std::count(res.inliers.begin(), res.inliers.end(), 1));
+            if (n > k) needed = RansacRequiredIterations(static_cast<double>(res.num_inliers) / n, k,
+                                                         opt.confidence, opt.max_iterations);
+          }
+        }
+      }
+    }
+    return res;
+  }
   for (int it = 0; it < opt.max_iterations; ++it) {
     if (it >= min_iterations && it >= needed) break;
     res.iterations = it + 1;

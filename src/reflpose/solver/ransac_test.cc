@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 namespace reflpose {
 namespace {
 
@@ -88,6 +90,59 @@ TEST(Ransac, DeterministicUnderSeed) {
   const auto a = Ransac(e, o), b = Ransac(e, o);
   EXPECT_EQ(a.iterations, b.iterations);
   EXPECT_EQ(*a.model, *b.model);
+}
+
+// Soft scores (every hypothesis scores differently) and no shared state: safe to run in parallel.
+struct SoftEstimator {
+  using Model = double;
+  std::vector<double> data;
+  int NumData() const { return static_cast<int>(data.size()); }
+  int SampleSize() const { return 2; }
+  void Estimate(const std::vector<int>& s, std::vector<Model>* models) const {
+    models->push_back(0.5 * (data[s[0]] + data[s[1]]));
+    models->push_back(data[s[0]]);  // two hypotheses per sample
+  }
+  double Score(const Model& m, std::vector<char>* inl) const {
+    inl->assign(data.size(), 0);
+    double s = 0;
+    for (size_t i = 0; i < data.size(); ++i) {
+      const double d = data[i] - m;
+      s += std::exp(-d * d);
+      (*inl)[i] = std::abs(d) < 0.7;
+    }
+    return s / data.size();
+  }
+};
+
+TEST(Ransac, ThreadsGiveTheSequentialResult) {
+  SoftEstimator e;
+  for (int i = 0; i < 200; ++i) e.data.push_back(i % 5 < 2 ? 3.0 + 0.01 * (i % 13) : 50.0 + 7.0 * i);  // 40% inliers
+  for (const int max_it : {1000, 37}) {  // early stop, and the cap inside a batch
+    for (const uint64_t seed : {1ull, 7ull, 99ull}) {
+      RansacOptions o;
+      o.seed = seed;
+      o.min_iterations = 10;
+      o.max_iterations = max_it;
+      const auto a = Ransac(e, o);
+      ASSERT_TRUE(a.model);
+      if (max_it == 1000) EXPECT_LT(a.iterations, 200);  // the early stop is exercised
+      else EXPECT_EQ(a.iterations, max_it);
+      for (const int threads : {2, 3, 8}) {
+        o.threads = threads;
+        const auto b = Ransac(e, o);
+        ASSERT_TRUE(b.model);
+        EXPECT_EQ(*a.model, *b.model) << "threads " << threads << " seed " << seed;
+        EXPECT_EQ(a.score, b.score);
+        EXPECT_EQ(a.inliers, b.inliers);
+        EXPECT_EQ(a.iterations, b.iterations);
+        EXPECT_EQ(a.num_models, b.num_models);
+      }
+    }
+  }
+  RansacOptions bad;
+  bad.threads = 0;
+  EXPECT_FALSE(bad.Check());
+  EXPECT_FALSE(Ransac(e, bad).model);
 }
 
 TEST(Ransac, RequiredIterationsFormula) {

@@ -21,8 +21,13 @@ double AngleToUnit(const Vec3& unit, const Vec3& v) {
 
 PixelNormalError EvaluatePixelNormal(const PixelNormalCorr& c, const Step1Model& m,
                                      const Mat3& G12) {
+  return EvaluatePixelNormal(c, m, G12, PixelLine(m.angles.phi, m.angles.theta));
+}
+
+PixelNormalError EvaluatePixelNormal(const PixelNormalCorr& c, const Step1Model& m, const Mat3& G12,
+                                     const PixelLine& line) {
   PixelNormalError e;
-  e.pixel_px = std::abs(PixelResidual(c.uv1, c.uv2, m.angles.phi, m.angles.theta, m.offset));
+  e.pixel_px = std::abs(line.Residual(c.uv1, c.uv2, m.offset));
   const Vec3 a = m.G21 * c.n2;
   const Vec3 b = G12 * c.n1;
   e.facing = a.z() < 0.0 && b.z() < 0.0;
@@ -36,6 +41,7 @@ double ScoreStep1(const Correspondences& corrs, const Step1Model& m, double t_pi
   const size_t n = corrs.pixel_normal.size();
   if (inliers) inliers->assign(n, 0);
   const Mat3 G12 = m.G21.inverse();
+  const PixelLine line(m.angles.phi, m.angles.theta);
   const double ip = 1.0 / (t_pixel_px * t_pixel_px), in = 1.0 / (t_normal_rad * t_normal_rad);
   // Depth: the rows' residuals P1 - A P2 once (reused buffers: this runs per RANSAC hypothesis
   // and per objective evaluation of the alignment's refinement), their per-axis median t.
@@ -59,7 +65,7 @@ double ScoreStep1(const Correspondences& corrs, const Step1Model& m, double t_pi
     wsum += w;
     const PixelNormalCorr& c = corrs.pixel_normal[i];
     const double dd = depth && c.HasDepth() ? (dres[di++] - t).squaredNorm() * id : 0.0;
-    const PixelNormalError e = EvaluatePixelNormal(c, m, G12);
+    const PixelNormalError e = EvaluatePixelNormal(c, m, G12, line);
     if (!e.facing) continue;
     score += w * std::exp(-e.pixel_px * e.pixel_px * ip -
                           (e.q12_rad * e.q12_rad + e.q21_rad * e.q21_rad) * in - dd);

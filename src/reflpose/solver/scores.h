@@ -25,6 +25,9 @@ struct PixelNormalError {
 };
 PixelNormalError EvaluatePixelNormal(const PixelNormalCorr& c, const Step1Model& m,
                                      const Mat3& G12);
+// The same with the model's sines and cosines formed once (loops over rows).
+PixelNormalError EvaluatePixelNormal(const PixelNormalCorr& c, const Step1Model& m, const Mat3& G12,
+                                     const PixelLine& line);
 
 // g1: weighted mean of exp(-p^2/T_I^2) exp(-(q12^2 + q21^2)/T_N^2) (0 where a warped normal
 // faces away). Hard inliers: p < T_I, q12, q21 < T_N and facing. Weights may be empty.

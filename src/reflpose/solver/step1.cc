@@ -173,7 +173,9 @@ Step1Result RunStep1(const Correspondences& corrs, const Step1Options& opt) {
     return res;
   }
   const Step1Estimator est(corrs, opt);
-  const RansacResult<Step1Model> r = Ransac(est, opt.ransac);
+  RansacOptions ransac = opt.ransac;
+  ransac.threads = opt.threads;
+  const RansacResult<Step1Model> r = Ransac(est, ransac);
   res.iterations = r.iterations;
   res.num_models = r.num_models;
   if (!r.model) {
