@@ -86,67 +86,43 @@ RansacResult<typename Estimator::Model> Ransac(const Estimator& est,
   const int k = est.SampleSize();
   if (k < 1 || n < k || !opt.Check()) return res;
   std::mt19937_64 rng(opt.seed);
-  std::vector<int> pool, sample;
-  std::vector<Model> models;
-  std::vector<char> inliers;
+  std::vector<int> pool;
   // With exactly one possible sample, one draw is enough.
   int needed = n == k ? 1 : opt.max_iterations;
   const int min_iterations = n == k ? 1 : opt.min_iterations;
-  if (opt.threads > 1) {
-    const int batch = 4 * opt.threads;
-    std::vector<std::vector<int>> samples(batch);
-    std::vector<std::vector<Model>> batch_models(batch);
-    std::vector<std::vector<double>> scores(batch);
-    std::vector<std::vector<std::vector<char>>> masks(batch);
-    int it = 0;
-    while (it < opt.max_iterations && !(it >= min_iterations && it >= needed)) {
-      // No more samples than the stopping rule could still ask for as it stands (it only
-      // changes with a better model, and a later batch draws the rest in the same order).
-      const int b = std::min({batch, opt.max_iterations - it, std::max(needed, min_iterations) - it});
-      for (int j = 0; j < b; ++j) RandomSample(n, k, &rng, &pool, &samples[j]);
-#pragma omp parallel for num_threads(opt.threads) schedule(dynamic)
-      for (int j = 0; j < b; ++j) {
-        batch_models[j].clear();
-        est.Estimate(samples[j], &batch_models[j]);
-        scores[j].resize(batch_models[j].size());
-        masks[j].resize(batch_models[j].size());
-        for (size_t q = 0; q < batch_models[j].size(); ++q) scores[j][q] = est.Score(batch_models[j][q], &masks[j][q]);
-      }
-      for (int j = 0; j < b; ++j, ++it) {
-        if (it >= min_iterations && it >= needed) break;
-        res.iterations = it + 1;
-        for (size_t q = 0; q < batch_models[j].size(); ++q) {
-          ++res.num_models;
-          const double s = scores[j][q];
-          if (!res.model || s > res.score) {
-            res.model = batch_models[j][q];
-            res.score = s;
-            res.inliers = masks[j][q];
-            res.num_inliers = static_cast<int>(std::count(res.inliers.begin(), res.inliers.end(), 1));
-            if (n > k) needed = RansacRequiredIterations(static_cast<double>(res.num_inliers) / n, k,
-                                                         opt.confidence, opt.max_iterations);
-          }
-        }
-      }
+  // Batches of samples (one sample at a time on one thread), scored in parallel and taken in order.
+  const int batch = opt.threads > 1 ? 4 * opt.threads : 1;
+  std::vector<std::vector<int>> samples(batch);
+  std::vector<std::vector<Model>> models(batch);
+  std::vector<std::vector<double>> scores(batch);
+  std::vector<std::vector<std::vector<char>>> masks(batch);
+  int it = 0;
+  while (it < opt.max_iterations && !(it >= min_iterations && it >= needed)) {
+    // No more samples than the stopping rule could still ask for as it stands (it only changes
+    // with a better model, and a later batch draws the rest in the same order).
+    const int b = std::min({batch, opt.max_iterations - it, std::max(needed, min_iterations) - it});
+    for (int j = 0; j < b; ++j) RandomSample(n, k, &rng, &pool, &samples[j]);
+#pragma omp parallel for num_threads(opt.threads) schedule(dynamic) if (b > 1)
+    for (int j = 0; j < b; ++j) {
+      models[j].clear();
+      est.Estimate(samples[j], &models[j]);
+      scores[j].resize(models[j].size());
+      masks[j].resize(models[j].size());
+      for (size_t q = 0; q < models[j].size(); ++q) scores[j][q] = est.Score(models[j][q], &masks[j][q]);
     }
-    return res;
-  }
-  for (int it = 0; it < opt.max_iterations; ++it) {
-    if (it >= min_iterations && it >= needed) break;
-    res.iterations = it + 1;
-    RandomSample(n, k, &rng, &pool, &sample);
-    models.clear();
-    est.Estimate(sample, &models);
-    for (const Model& m : models) {
-      ++res.num_models;
-      const double s = est.Score(m, &inliers);
-      if (!res.model || s > res.score) {
-        res.model = m;
-        res.score = s;
-        res.inliers = inliers;
-        res.num_inliers = static_cast<int>(std::count(inliers.begin(), inliers.end(), 1));
-        if (n > k) needed = RansacRequiredIterations(static_cast<double>(res.num_inliers) / n, k,
-                                          opt.confidence, opt.max_iterations);
+    for (int j = 0; j < b; ++j, ++it) {
+      if (it >= min_iterations && it >= needed) break;
+      res.iterations = it + 1;
+      for (size_t q = 0; q < models[j].size(); ++q) {
+        ++res.num_models;
+        if (!res.model || scores[j][q] > res.score) {
+          res.model = models[j][q];
+          res.score = scores[j][q];
+          res.inliers = masks[j][q];
+          res.num_inliers = static_cast<int>(std::count(res.inliers.begin(), res.inliers.end(), 1));
+          if (n > k) needed = RansacRequiredIterations(static_cast<double>(res.num_inliers) / n, k,
+                                                       opt.confidence, opt.max_iterations);
+        }
       }
     }
   }
