@@ -103,6 +103,7 @@ int MovePositionsToModel(const Step1Model& m, const std::vector<char>& inliers, 
                          const Image& depth2, const Crop& crop2, double window, double step, double tp, double tn,
                          double prior, Correspondences* corrs, std::vector<Vec2>* px2, double* shift) {
   const Mat3 G12 = m.G21.inverse();
+  const PixelLine line(m.angles.phi, m.angles.theta);
   const double ip = 1.0 / (tp * tp), in = 1.0 / (tn * tn), ipr = prior > 0 ? 1.0 / (prior * prior) : 0.0;
   const int k = static_cast<int>(std::floor(window / step + 1e-9));
   int moved = 0;
@@ -126,7 +127,7 @@ int MovePositionsToModel(const Step1Model& m, const std::vector<char>& inliers, 
         if (v.norm() < 1e-6) continue;
         cand.uv2 = crop2.ToInput(p);
         cand.n2 = v.normalized();
-        const PixelNormalError e = EvaluatePixelNormal(cand, m, G12);
+        const PixelNormalError e = EvaluatePixelNormal(cand, m, G12, line);
         if (!e.facing) continue;
         const double cost = e.pixel_px * e.pixel_px * ip + (e.q12_rad * e.q12_rad + e.q21_rad * e.q21_rad) * in +
                             (p - base).squaredNorm() * ipr;

@@ -12,7 +12,7 @@ namespace reflpose {
 
 // Pixel residual u1 cos(phi) + v1 sin(phi) - (u2 cos(theta) + v2 sin(theta)) - offset.
 // The offset absorbs the translation, so pixel pairs need no centring. [px]
-// PixelLine holds the four sines and cosines for loops over many rows (the same value).
+// PixelLine forms the four sines and cosines once, for loops over many rows (the same values).
 struct PixelLine {
   double cp, sp, ct, st;
   PixelLine(double phi, double theta)
