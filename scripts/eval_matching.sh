@@ -23,6 +23,8 @@ run test_gbr_s095_sweep_solve --pairs "$TEST" --model "$M" --solve --diagnose --
 run test_gbr_s095_nodepth_solve --pairs "$TEST" --model "$M" --solve --no-step1-depth --refine-pixel-weight 1
 run test_gbr_s095_nodepth_sweep_solve --pairs "$TEST" --model "$M" --solve --no-step1-depth --no-refine-align
 run test_gbr_s099_solve --pairs "$TEST" --model "$M" --spread-fraction 0.99 --solve
+# Lin's concordance as the RM-alignment score (opt-in; docs/matching.md, "tried")
+run test_gbr_s095_ccc_solve --pairs "$TEST" --model "$M" --solve --diagnose --align-score concordance
 run test_gbr_s095_scales --pairs "$TEST" --model "$M" --scales 0.8,1,1.25 --rm-matcher none
 run test_nodistort_s095 --pairs "$TEST" --model "$M" --no-distort --rm-matcher none
 # Guided re-matching under step 1's model (opt-in, pipeline/matcher.h): the step-1 gate, and a tighter one.

@@ -207,7 +207,9 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.position_rounds = a.position_rounds;
   o.matcher.position_window = a.position_window;
   o.matcher.position_prior_px = a.position_prior;
-  o.matcher.rm_align.score = a.align_score == "correlation" ? RmAlignScore::kCorrelation : RmAlignScore::kAbsDifference;
+  o.matcher.rm_align.score = a.align_score == "correlation"   ? RmAlignScore::kCorrelation
+                             : a.align_score == "concordance" ? RmAlignScore::kConcordance
+                                                              : RmAlignScore::kAbsDifference;
   o.distort = !a.no_distort;
   o.noise_deg = a.noise;
   o.max_pairs = a.max_pairs;
@@ -533,8 +535,8 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--model", m->model, "normal-map feature extractor (.pt)")->required();
   ms->add_option("--rm-matcher", m->rm_matcher, "reflection matches: align (photometric eta sweep after step 1), sift, learned (--model-rmap) or none")
       ->check(CLI::IsMember({"align", "sift", "learned", "none"}))->capture_default_str();
-  ms->add_option("--align-score", m->align_score, "--rm-matcher align: absdiff (1 - RMS log difference) or correlation")
-      ->check(CLI::IsMember({"absdiff", "correlation"}))->capture_default_str();
+  ms->add_option("--align-score", m->align_score, "--rm-matcher align: absdiff (1 - RMS log difference), correlation or concordance (Lin's)")
+      ->check(CLI::IsMember({"absdiff", "correlation", "concordance"}))->capture_default_str();
   ms->add_option("--model-rmap", m->model_rmap, "RM feature extractor (.pt) for --rm-matcher learned");
   ms->add_option("--ratio", m->ratio, "RM ratio test")->capture_default_str();
   ms->add_option("--scales", m->scales, "test-time scales of the normal features (comma-separated)")->delimiter(',');

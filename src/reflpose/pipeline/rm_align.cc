@@ -85,6 +85,12 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   }
   const double vx = sxx - sx * sx / N, vy = syy - sy * sy / N;
   if (vx <= 1e-12 || vy <= 1e-12) return sc;
+  if (o.score == RmAlignScore::kConcordance) {
+    const double dm = (sx - sy) / N;
+    const double ccc = 2.0 * (sxy - sx * sy / N) / (vx + vy + N * dm * dm);
+    sc.corr = ccc > 0.0 ? prior * ccc : ccc;
+    return sc;
+  }
   const double c = (sxy - sx * sy / N) / std::sqrt(vx * vy);
   sc.corr = c > 0.0 ? prior * c : c;
   return sc;
@@ -183,7 +189,7 @@ std::vector<Texel> SampleTexels(const RmGrid& rm1, const RmGrid& rm2, const RmAl
   }
   const int s = rm1.size();
   const double c1 = RobustScale(rm1, o.min_confidence);
-  *c2 = o.score == RmAlignScore::kAbsDifference ? c1 : RobustScale(rm2, o.min_confidence);
+  *c2 = o.score == RmAlignScore::kCorrelation ? RobustScale(rm2, o.min_confidence) : c1;
   std::vector<Texel> all;
   for (int i = 0; i < s; ++i) {
     for (int j = 0; j < s; ++j) {

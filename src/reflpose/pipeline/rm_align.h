@@ -21,6 +21,8 @@ namespace reflpose {
 enum class RmAlignScore {
   kCorrelation,    // Pearson correlation of log(1 + E / c_k), each map with its own c_k
   kAbsDifference,  // 1 - RMS difference of log(1 + E / c1), one scale for both maps
+  kConcordance,    // Lin's concordance 2 cov / (var1 + var2 + (mean1 - mean2)^2) of log(1 + E / c1), one
+                   // scale for both maps: like kAbsDifference, but a transfer onto flat regions scores low
 };
 
 struct RmAlignOptions {

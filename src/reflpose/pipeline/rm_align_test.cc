@@ -41,13 +41,20 @@ RmGrid SphereRm(const Mat3& R_view_from_world, const Gbr& g) {
   return EstimateRm(n, img, m, RmEstimateOptions{});
 }
 
-TEST(RmAlign, RecoversEtaFromTheRmsAgreement) {
+// Two mirror-sphere views 30 deg apart, each with its own GBR, and step 1's exact model.
+class RmAlignSpheres : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    m.G21 = GbrInverseTranspose(g1) * R21 * GbrMatrix(g2).transpose();
+    ASSERT_TRUE(NormalizeG21(&m.G21, &m.angles));
+  }
   const Mat3 R21 = RotationFromAxisAngle(Vec3(0.4, -0.7, 0.3).normalized() * DegToRad(30.0));
   const Gbr g1{0.2, -0.1, 1.2}, g2{-0.15, 0.25, 0.85};
   const RmGrid rm1 = SphereRm(Mat3::Identity(), g1), rm2 = SphereRm(R21.transpose(), g2);
   Step1Model m;
-  m.G21 = GbrInverseTranspose(g1) * R21 * GbrMatrix(g2).transpose();
-  ASSERT_TRUE(NormalizeG21(&m.G21, &m.angles));
+};
+
+TEST_F(RmAlignSpheres, RecoversEtaFromTheRmsAgreement) {
   const RmAlignResult a = AlignRmsOverEta(m, rm1, rm2);
   ASSERT_TRUE(a.ok);
   const auto d = DecomposeG21(m.G21, m.angles.phi, a.eta, m.angles.theta);
@@ -60,6 +67,46 @@ TEST(RmAlign, RecoversEtaFromTheRmsAgreement) {
     const Vec3 l2_true = R21.transpose() * Reflect<double>(GbrUndistort(c.n1, g1));
     EXPECT_LT(RadToDeg(AngleBetween(l2_true, Reflect<double>(GbrUndistort(c.n2, g2)))), 1.0);
   }
+}
+
+TEST_F(RmAlignSpheres, EveryScoreRecoversEtaAndConcordanceRejectsAFlatMap) {
+  for (RmAlignScore score : {RmAlignScore::kAbsDifference, RmAlignScore::kCorrelation, RmAlignScore::kConcordance}) {
+    RmAlignOptions o;
+    o.score = score;
+    const RmAlignResult a = AlignRmsOverEta(m, rm1, rm2, o);
+    ASSERT_TRUE(a.ok) << static_cast<int>(score);
+    const auto d = DecomposeG21(m.G21, m.angles.phi, a.eta, m.angles.theta);
+    ASSERT_TRUE(d.has_value());
+    EXPECT_LT(RotationErrorDeg(d->R21, R21), 0.5) << static_cast<int>(score);
+    EXPECT_LT(a.second_best, a.correlation - 0.05) << static_cast<int>(score);
+  }
+  // A view-2 map of constant colour (rm2's mean where confident): 1 - RMS difference still
+  // rewards it (the log values are close to their mean), the concordance does not.
+  RmGrid flat = rm2;
+  double sum[3] = {0, 0, 0};
+  int n = 0;
+  for (int i = 0; i < flat.size(); ++i) {
+    for (int j = 0; j < flat.size(); ++j) {
+      if (!flat.InDisk(i, j) || flat.confidence.at(j, i) < 0.3f) continue;
+      for (int ch = 0; ch < 3; ++ch) sum[ch] += flat.rgb.at(j, i, ch);
+      ++n;
+    }
+  }
+  ASSERT_GT(n, 100);
+  for (int i = 0; i < flat.size(); ++i) {
+    for (int j = 0; j < flat.size(); ++j) {
+      for (int ch = 0; ch < 3; ++ch) flat.rgb.at(j, i, ch) = flat.InDisk(i, j) ? static_cast<float>(sum[ch] / n) : 0.0f;
+    }
+  }
+  RmAlignOptions ccc, abs;
+  ccc.score = RmAlignScore::kConcordance;
+  abs.score = RmAlignScore::kAbsDifference;
+  const double ccc_true = RmAlignmentScore(rm1, rm2, g1, R21, g2, ccc);
+  const double ccc_flat = RmAlignmentScore(rm1, flat, g1, R21, g2, ccc);
+  const double abs_flat = RmAlignmentScore(rm1, flat, g1, R21, g2, abs);
+  EXPECT_GT(ccc_true, 0.9);
+  EXPECT_LT(ccc_flat, 0.25);  // only the channels' different means covary (the score pools RGB)
+  EXPECT_GT(abs_flat, ccc_flat + 0.3) << "absdiff " << abs_flat << ", concordance " << ccc_flat;
 }
 
 TEST(RmAlign, RefinementRepairsAWrongStepOneModel) {
