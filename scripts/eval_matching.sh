@@ -38,7 +38,7 @@ run test_position3_sweep --pairs "$TEST" --model "$M" --solve --diagnose --no-re
 if [ "${SKIP_FIXED:-0}" != 1 ]; then
 for s in 0.95 0.99; do
   run "ablation_aug_step2000_s$s" --pairs "$TEST" --model models/feature_normal_gbr/model_step2000.pt --spread-fraction $s --rm-matcher none
-  run "ablation_noaug_step2000_s$s" --pairs "$TEST" --model models/feature_normal_nogbr/model.pt --spread-fraction $s --rm-matcher none
+  run "ablation_noaug_step2000_s$s" --pairs "$TEST" --model models/feature_normal_nogbr/model_step2000.pt --spread-fraction $s --rm-matcher none
 done
 run test_rm_learned --pairs "$TEST" --model "$M" --rm-matcher learned --model-rmap models/feature_rmap_gbr/model.pt
 run test_rm_sift --pairs "$TEST" --model "$M" --rm-matcher sift
@@ -49,4 +49,15 @@ if [ -d "$DEV" ]; then
   run dev_gbr_s095_nodepth_solve --pairs "$DEV" --model "$M" --solve --no-step1-depth --refine-pixel-weight 1
   run dev_gbr_s099_solve --pairs "$DEV" --model "$M" --spread-fraction 0.99 --solve
   run dev_guided --pairs "$DEV" --model "$M" --solve --guided
+fi
+# The augmentation ablation at step 4654 (feature_normal_gbr's first run stopped there; the run
+# without augmentation was resumed from step 2000 to 4654 with the same recipe): matching and
+# match -> solve on the test split. Fixed models: skipped with SKIP_ABLATION_4654=1.
+if [ "${SKIP_ABLATION_4654:-0}" != 1 ]; then
+for s in 0.95 0.99; do
+  run "ablation_aug_step4654_s$s" --pairs "$TEST" --model models/feature_normal_gbr/model_step4654.pt --spread-fraction $s --rm-matcher none
+  run "ablation_noaug_step4654_s$s" --pairs "$TEST" --model models/feature_normal_nogbr/model.pt --spread-fraction $s --rm-matcher none
+done
+run ablation_aug_step4654_solve --pairs "$TEST" --model models/feature_normal_gbr/model_step4654.pt --solve
+run ablation_noaug_step4654_solve --pairs "$TEST" --model models/feature_normal_nogbr/model.pt --solve
 fi
