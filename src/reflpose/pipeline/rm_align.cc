@@ -85,13 +85,10 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   }
   const double vx = sxx - sx * sx / N, vy = syy - sy * sy / N;
   if (vx <= 1e-12 || vy <= 1e-12) return sc;
-  if (o.score == RmAlignScore::kConcordance) {
-    const double dm = (sx - sy) / N;
-    const double ccc = 2.0 * (sxy - sx * sy / N) / (vx + vy + N * dm * dm);
-    sc.corr = ccc > 0.0 ? prior * ccc : ccc;
-    return sc;
-  }
-  const double c = (sxy - sx * sy / N) / std::sqrt(vx * vy);
+  const double cov = sxy - sx * sy / N;
+  const double dm = (sx - sy) / N;
+  const double c = o.score == RmAlignScore::kConcordance ? 2.0 * cov / (vx + vy + N * dm * dm)  // Lin's
+                                                         : cov / std::sqrt(vx * vy);         // Pearson
   sc.corr = c > 0.0 ? prior * c : c;
   return sc;
 }
