@@ -19,9 +19,12 @@ run() { local name=$1; shift; echo "== $name: $*"; $B "$@" --out "$OUT/$name.jso
 # of step 1 and the alignment against the truth; then the eta sweep alone (the earlier default).
 run test_gbr_s095_solve --pairs "$TEST" --model "$M" --solve --diagnose
 run test_gbr_s095_sweep_solve --pairs "$TEST" --model "$M" --solve --diagnose --no-refine-align
-# Step 1 without the rows' depths (the default before depth, with its refinement weight 1)
-run test_gbr_s095_nodepth_solve --pairs "$TEST" --model "$M" --solve --no-step1-depth --refine-pixel-weight 1
-run test_gbr_s095_nodepth_sweep_solve --pairs "$TEST" --model "$M" --solve --no-step1-depth --no-refine-align
+# Without the dense step-1 refinement (the default before it), with and without the RM refinement
+run test_gbr_s095_nodense_solve --pairs "$TEST" --model "$M" --solve --diagnose --no-dense-step1
+run test_gbr_s095_nodense_sweep_solve --pairs "$TEST" --model "$M" --solve --diagnose --no-dense-step1 --no-refine-align
+# Step 1 without the rows' depths (the default before depth, with its refinement weight 1; no dense step)
+run test_gbr_s095_nodepth_solve --pairs "$TEST" --model "$M" --solve --no-step1-depth --refine-pixel-weight 1 --no-dense-step1
+run test_gbr_s095_nodepth_sweep_solve --pairs "$TEST" --model "$M" --solve --no-step1-depth --no-refine-align --no-dense-step1
 run test_gbr_s099_solve --pairs "$TEST" --model "$M" --spread-fraction 0.99 --solve
 # Lin's concordance as the RM-alignment score (opt-in; docs/matching.md, "tried")
 run test_gbr_s095_ccc_solve --pairs "$TEST" --model "$M" --solve --diagnose --align-score concordance
@@ -46,7 +49,8 @@ fi
 if [ -d "$DEV" ]; then
   run dev_gbr_s095_solve --pairs "$DEV" --model "$M" --solve --diagnose
   run dev_gbr_s095_sweep_solve --pairs "$DEV" --model "$M" --solve --diagnose --no-refine-align
-  run dev_gbr_s095_nodepth_solve --pairs "$DEV" --model "$M" --solve --no-step1-depth --refine-pixel-weight 1
+  run dev_gbr_s095_nodense_solve --pairs "$DEV" --model "$M" --solve --diagnose --no-dense-step1
+  run dev_gbr_s095_nodepth_solve --pairs "$DEV" --model "$M" --solve --no-step1-depth --refine-pixel-weight 1 --no-dense-step1
   run dev_gbr_s099_solve --pairs "$DEV" --model "$M" --spread-fraction 0.99 --solve
   run dev_guided --pairs "$DEV" --model "$M" --solve --guided
 fi

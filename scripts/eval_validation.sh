@@ -4,7 +4,9 @@
 # --seed 12 --count 100 --res 128`, the scenes choices are made on; never the test split) for the
 # default and each candidate option. Writes docs/results/matching/validation100/*.json; existing
 # files are replaced. Extra models (e.g. a training continuation) can be added with
-# EXTRA_MODELS="name=path.pt ...".
+# EXTRA_MODELS="name=path.pt ...". ONLY="default no_dense ..." runs only the named configurations.
+# (docs/results/matching/validation100_before_dense/ holds this script's output for the code of
+# commit 734aadb, before the dense step-1 refinement became the default.)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VAL=${VAL:-data/test_v2}
@@ -14,16 +16,22 @@ M=models/feature_normal_gbr/model.pt
 mkdir -p "$OUT"
 run() {
   local name=$1; shift
+  if [ -n "${ONLY:-}" ] && [[ " $ONLY " != *" $name "* ]]; then return 0; fi
   echo "== $name: $*"
   "$BIN" bench match --threads 2 --force --max-pairs 100 --pairs "$VAL" --solve "$@" --out "$OUT/$name.json" \
     2> "$OUT/$name.log" | tee "$OUT/$name.txt"
 }
 run default --model "$M"
+run no_dense --model "$M" --no-dense-step1
+run dense_matched_rows_in_refinement --model "$M" --no-dense-rows-in-refinement
+run dense_rows_for_solver --model "$M" --dense-rows-for-solver
+run dense_depth_scale_10 --model "$M" --dense-depth-scale 10
+run dense_stride2_50it --model "$M" --dense-stride 2 --dense-iterations 50
 run pixel_weight_1.5 --model "$M" --refine-pixel-weight 1.5
 run pixel_weight_6 --model "$M" --refine-pixel-weight 6
 run concordance --model "$M" --align-score concordance
 run spread_0.99 --model "$M" --spread-fraction 0.99
 run position3 --model "$M" --position-rounds 3
 run guided_p2_n10 --model "$M" --guided --guided-pixel 2 --guided-normal 10
-run no_step1_depth --model "$M" --no-step1-depth --refine-pixel-weight 1
+run no_step1_depth --model "$M" --no-step1-depth --refine-pixel-weight 1 --no-dense-step1
 for nm in ${EXTRA_MODELS:-}; do run "${nm%%=*}" --model "${nm#*=}"; done

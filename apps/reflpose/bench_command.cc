@@ -113,7 +113,10 @@ struct BenchMatchArgs {
   double position_window = MatchPipelineOptions{}.position_window, position_prior = MatchPipelineOptions{}.position_prior_px;
   uint64_t seed = 1;
   bool no_distort = false, no_mutual = false, force = false, solve = false, guided = false, diagnose = false, no_refine_align = false;
-  bool no_step1_depth = false;
+  bool no_step1_depth = false, dense_step1 = MatchPipelineOptions{}.dense_step1,
+       dense_rows_in_refinement = MatchPipelineOptions{}.dense_rows_in_refinement,
+       dense_rows_for_solver = MatchPipelineOptions{}.dense_rows_for_solver;
+  DenseStep1Options dense = MatchPipelineOptions{}.dense;
   double depth_threshold = Step1Options{}.depth_threshold_px, depth_weight = Step1Options{}.depth_weight;
   double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0, refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
   std::vector<double> refine_etas = RmAlignOptions{}.refine_identity_etas_deg;
@@ -207,6 +210,10 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.position_rounds = a.position_rounds;
   o.matcher.position_window = a.position_window;
   o.matcher.position_prior_px = a.position_prior;
+  o.matcher.dense_step1 = a.dense_step1;
+  o.matcher.dense = a.dense;
+  o.matcher.dense_rows_in_refinement = a.dense_rows_in_refinement;
+  o.matcher.dense_rows_for_solver = a.dense_rows_for_solver;
   o.matcher.rm_align.score = a.align_score == "correlation"   ? RmAlignScore::kCorrelation
                              : a.align_score == "concordance" ? RmAlignScore::kConcordance
                                                               : RmAlignScore::kAbsDifference;
@@ -569,6 +576,16 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--position-rounds", m->position_rounds, "position refinement rounds: step-1 inliers' view-2 positions moved to fit step 1's model, then step 1 re-run (0 = off)")->check(CLI::NonNegativeNumber)->capture_default_str();
   ms->add_option("--position-window", m->position_window, "position refinement window [+- crop px]")->check(CLI::PositiveNumber)->capture_default_str();
   ms->add_option("--position-prior", m->position_prior, "position refinement displacement prior [crop px] (0 = none)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_flag("--dense-step1,!--no-dense-step1", m->dense_step1, "refine step 1's model densely on the integrated depth and normal maps")->capture_default_str();
+  ms->add_flag("--dense-rows-in-refinement,!--no-dense-rows-in-refinement", m->dense_rows_in_refinement, "the RM refinement scores the dense rows of --dense-step1 instead of the matched rows")->capture_default_str();
+  ms->add_flag("--dense-rows-for-solver,!--no-dense-rows-for-solver", m->dense_rows_for_solver, "the solver starts from the dense rows of --dense-step1 instead of the matched rows")->capture_default_str();
+  ms->add_option("--dense-rounds", m->dense.rounds, "dense step-1 rounds")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_option("--dense-stride", m->dense.stride, "dense step-1: every n-th crop pixel of view 2")->check(CLI::PositiveNumber)->capture_default_str();
+  ms->add_option("--dense-iterations", m->dense.max_iterations, "dense step-1 Ceres iterations per round")->check(CLI::PositiveNumber)->capture_default_str();
+  ms->add_option("--dense-weight", m->dense.weight, "dense step-1 rows' total weight (matched inliers: 1)")->check(CLI::PositiveNumber)->capture_default_str();
+  ms->add_option("--dense-depth-scale", m->dense.depth_scale_px, "dense step-1 depth residual unit [input px]")->check(CLI::PositiveNumber)->capture_default_str();
+  ms->add_option("--dense-normal-weight", m->dense.normal_weight, "dense step-1 normal residual weight")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_option("--dense-gate-depth", m->dense.gate_depth_px, "dense step-1 depth gate [input px]")->check(CLI::PositiveNumber)->capture_default_str();
   ms->add_option("--out", m->out, "per-pair JSON");
   ms->add_flag("--force", m->force, "overwrite --out");
   ms->callback([m]() { RunBenchMatch(*m); });

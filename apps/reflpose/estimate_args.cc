@@ -26,6 +26,9 @@ void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a) {
   sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model (off by default, docs/matching.md)");
   sub->add_flag("--step1-depth", a->step1_depth,
                 "step 1 also from the depth integrated from each view's normals, as `match` does (off by default here: docs/estimate.md, \"Depth in step 1\")");
+  sub->add_flag("--dense-step1,!--no-dense-step1", a->dense_step1,
+                "refine step 1's model densely on both views' integrated depth and normal maps (docs/matching.md, \"Dense step 1\")")
+      ->capture_default_str();
   sub->add_flag("--no-refine-align", a->no_refine_align,
                 "RM alignment by the eta sweep alone, without refining all nine parameters (faster; docs/matching.md, \"Refined alignment\")");
 }
@@ -36,6 +39,7 @@ EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
   o.matcher.normal_model = a.model_normal;
   o.matcher.guided = a.guided;
   o.matcher.rm_align.refine = !a.no_refine_align;
+  o.matcher.dense_step1 = a.dense_step1;
   if (a.step1_depth) {  // the matcher's defaults (MatchPipelineOptions, Step1Options, RmAlignOptions)
     o.matcher.integrate_depth = true;
     o.solver.step1.depth_threshold_px = Step1Options{}.depth_threshold_px;

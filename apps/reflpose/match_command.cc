@@ -25,6 +25,7 @@ struct MatchArgs {
   std::string rm_matcher = "align";
   int work_size = 128, threads = 2;
   bool force = false, no_rmap = false, guided = false, no_refine_align = false, no_step1_depth = false;
+  bool dense_step1 = MatchPipelineOptions{}.dense_step1;
 };
 
 ViewInput ReadView(const std::string& image, const std::string& mask, const std::string& normal) {
@@ -50,6 +51,7 @@ void RunMatch(const MatchArgs& a) {
   o.rm_align.refine = !a.no_refine_align;
   o.integrate_depth = !a.no_step1_depth;
   if (a.no_step1_depth) o.align_solver.step1.depth_threshold_px = 0.0;
+  o.dense_step1 = a.dense_step1;
   MatchResult r;
   try {
     r = MatchViews(v1, v2, o);
@@ -105,6 +107,9 @@ void RegisterMatchCommand(CLI::App& app) {
   sub->add_flag("--no-refine-align", a->no_refine_align, "RM alignment by the eta sweep alone, without refining all nine parameters (faster)");
   sub->add_flag("--no-step1-depth", a->no_step1_depth,
                 "write no depths: rows without the depth integrated from each view's normals (step 1 then uses pixels and normals alone)");
+  sub->add_flag("--dense-step1,!--no-dense-step1", a->dense_step1,
+                "refine step 1's model densely on both views' integrated depth and normal maps before the RM alignment")
+      ->capture_default_str();
   sub->add_option("--work-size", a->work_size, "working resolution")->capture_default_str();
   sub->add_option("--threads", a->threads, "torch threads")->capture_default_str();
   sub->add_flag("--force", a->force, "overwrite outputs");

@@ -91,6 +91,7 @@ Gbr ComposeGbr(const Gbr& a, const Gbr& b) {
 
 EstimateOptions::EstimateOptions() {
   matcher.integrate_depth = false;
+  matcher.dense_step1 = false;
   matcher.rm_align.refine_pixel_weight = 1.0;
   matcher.rm_align.refine_screen_evals = 0;
   solver.step1.depth_threshold_px = 0.0;

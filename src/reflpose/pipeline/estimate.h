@@ -38,7 +38,8 @@ struct EstimateOptions {
   bool normalize_intensity = true; // divide both images by one common scale (median object luminance)
   int threads = 2;                 // torch threads (single view and features)
   // Differs from the matcher's defaults: no depth in step 1 (matcher.integrate_depth = false,
-  // solver.step1.depth_threshold_px = 0), the alignment refinement's pixel weight 1 and its full
+  // solver.step1.depth_threshold_px = 0), no dense step 1 (matcher.dense_step1 = false;
+  // docs/estimate.md), the alignment refinement's pixel weight 1 and its full
   // search from every start (matcher.rm_align.refine_screen_evals = 0). On predicted normals the
   // integrated depth did not help (docs/estimate.md, "Depth in step 1"); the screening was
   // chosen on ground-truth normals (docs/matching.md, "Speed") and not measured here.

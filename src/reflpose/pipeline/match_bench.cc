@@ -302,7 +302,10 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     }
     if (o.solve) {
       // The matcher ran step 1 with o.solver (matcher.align_solver below): not repeated.
-      const SolverReport s = r.step1.ok ? SolveFromStep1(r.corrs, r.step1, o.solver) : SolveRelativePose(r.corrs, o.solver);
+      Correspondences sc;
+      Step1Result s1;
+      SolverStart(r, matcher, &sc, &s1);
+      const SolverReport s = s1.ok ? SolveFromStep1(sc, s1, o.solver) : SolveRelativePose(sc, o.solver);
       p.solved = s.eta_resolved;
       p.solver_message = s.message;
       p.time_solve_s = s.time_total_s;

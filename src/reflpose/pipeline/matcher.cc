@@ -310,7 +310,8 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   t = std::chrono::steady_clock::now();
   // Depth of each crop's normals integrated on its own (input px: x side / size), for step 1.
   Image D1, D2;
-  if (o.integrate_depth) {
+  const bool dense = o.dense_step1 && (o.guided || o.rm_matcher == "align");
+  if (o.integrate_depth || dense) {
     // The two crops at once (each a sparse solve of its own).
     std::exception_ptr e1, e2;  // an exception must not leave an OpenMP section
 #pragma omp parallel sections num_threads(2)
@@ -407,6 +408,29 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     } else if (o.guided) {
       guided_note = "guided re-matching not used (step 1 failed on the first rows: " + r.step1.message + ")";
     }
+    if (dense && r.step1.ok) {
+      const double tp = o.align_solver.step1.pixel_threshold_px, tn = DegToRad(o.align_solver.step1.normal_threshold_deg);
+      const DenseStep1View a{&c1.normals, &c1.mask, &D1, r.crop1.x0, r.crop1.y0, r.crop1.side / r.crop1.size};
+      const DenseStep1View b{&c2.normals, &c2.mask, &D2, r.crop2.x0, r.crop2.y0, r.crop2.side / r.crop2.size};
+      const Correspondences rows = UnitRows(r.corrs);
+      Step1Model dm = r.step1.model;
+      t1 = std::chrono::steady_clock::now();
+      std::vector<PixelNormalCorr> drows;
+      if (DenseRefineStep1(rows, r.step1.inliers, a, b, o.align_solver.step1, o.dense, &dm, &r.dense_stats, &drows)) {
+        std::vector<char> inl;
+        const double g = ScoreStep1(rows, dm, tp, tn, &inl, o.align_solver.step1.depth_threshold_px);
+        const int n = static_cast<int>(std::count(inl.begin(), inl.end(), 1));
+        if (n >= o.align_solver.step1.min_inliers) {
+          r.step1.model = dm;
+          r.step1.score = g;
+          r.step1.inliers = std::move(inl);
+          r.step1.num_inliers = n;
+          r.dense_applied = true;
+          r.dense_rows = std::move(drows);
+        }
+      }
+      r.time_step1_s += Since(t1);
+    }
     r.time_match_s += Since(t);
   }
   auto add_note = [&guided_note](MatchResult* res) {
@@ -441,9 +465,14 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
       std::string refine_note;
       if (o.rm_align.refine) {
         // All nine parameters from the sweep's maxima: step 1's (phi, theta) may be far off.
-        const Correspondences rows = UnitRows(r.corrs);
+        Correspondences rows = UnitRows(r.corrs);
+        Correspondences dense_rows;
+        if (o.dense_rows_in_refinement && r.dense_applied && r.dense_rows.size() >= 4) {
+          dense_rows.pixel_normal = r.dense_rows;
+          dense_rows = UnitRows(dense_rows);
+        }
         RmRefineInput in;
-        in.rows = &rows;
+        in.rows = dense_rows.pixel_normal.empty() ? &rows : &dense_rows;
         in.t_pixel_px = o.align_solver.step1.pixel_threshold_px;
         in.t_normal_rad = DegToRad(o.align_solver.step1.normal_threshold_deg);
         in.t_depth_px = o.align_solver.step1.depth_threshold_px;
@@ -541,6 +570,25 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   reflections();
   add_note(&r);
   return r;
+}
+
+void SolverStart(const MatchResult& r, const MatchPipelineOptions& o, Correspondences* corrs, Step1Result* step1) {
+  *corrs = r.corrs;
+  *step1 = r.step1;
+  if (!o.dense_rows_for_solver || !r.dense_applied || !r.step1.ok || r.dense_rows.size() < 4) return;
+  Correspondences d;
+  d.pixel_normal = r.dense_rows;
+  d = UnitRows(d);
+  std::vector<char> inl;
+  const Step1Options& s1 = o.align_solver.step1;
+  const double g = ScoreStep1(d, r.step1.model, s1.pixel_threshold_px, DegToRad(s1.normal_threshold_deg), &inl, s1.depth_threshold_px);
+  const int n = static_cast<int>(std::count(inl.begin(), inl.end(), 1));
+  if (n < s1.min_inliers) return;
+  corrs->pixel_normal = std::move(d.pixel_normal);
+  corrs->pixel_normal_weight.clear();
+  step1->score = g;
+  step1->inliers = std::move(inl);
+  step1->num_inliers = n;
 }
 
 }  // namespace reflpose

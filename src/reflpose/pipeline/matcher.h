@@ -13,6 +13,7 @@
 #include "reflpose/match/rm_sift.h"
 #include "reflpose/pipeline/rm_align.h"
 #include "reflpose/rmap/estimate.h"
+#include "reflpose/solver/dense_step1.h"
 #include "reflpose/solver/options.h"
 #include "reflpose/solver/step1.h"
 
@@ -74,6 +75,17 @@ struct MatchPipelineOptions {
   double position_window = 2.0;    // [crop px]
   double position_step = 0.25;     // [crop px]
   double position_prior_px = 0.0;  // [crop px]; 0 = no displacement prior
+  // Dense refinement of step 1's model on the two crops' integrated depth and normal maps
+  // (solver/dense_step1.h; the maps are integrated for it even when integrate_depth is off),
+  // after position refinement and guided re-matching, before the RM alignment.
+  // On by default (docs/matching.md, "Dense step 1").
+  bool dense_step1 = true;
+  DenseStep1Options dense;
+  // dense_step1: the RM refinement's pixel score g1 is taken over the dense rows of the
+  // refined model (DenseRefineStep1's dense_rows) instead of the matched rows.
+  bool dense_rows_in_refinement = true;
+  // dense_step1: the solver (SolverStart) starts from the dense rows instead of the matched rows.
+  bool dense_rows_for_solver = false;
   std::vector<double> normal_scales = {1.0};  // test-time scale averaging of normal features
   float rm_min_confidence = 0.3f;  // RM texels matched (confidence of the estimate)
   RmEstimateOptions rm;          // RM estimation (reflection layout, 128)
@@ -95,6 +107,9 @@ struct MatchResult {
   int positions_moved = 0;                // position refinement: rows moved in the last round
   double position_shift_px = 0.0;         // position refinement: their mean total shift [crop px]
   bool guided = false;                    // the rows come from guided re-matching
+  bool dense_applied = false;             // dense_step1: step 1's model was refined densely
+  DenseStep1Stats dense_stats;            // dense_step1: rounds, rows, depth residual spread
+  std::vector<PixelNormalCorr> dense_rows;  // dense_step1: the refined model's dense rows (input px)
   Step1Model guided_gate;                 // guided: the step-1 model whose gate the final rows passed
   RmAlignResult align;                    // rm_matcher "align": the sweep's result (ok = false otherwise)
   Step1Result step1;                      // step 1 (align_solver) on the final pixel rows, reusable by
@@ -121,6 +136,11 @@ void SampleBilinear(const Image& im, double x, double y, float* out);
 ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop);
 
 MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipelineOptions& options);
+
+// The pixel rows and step-1 result the solver starts from (SolveFromStep1): the matcher's rows
+// and step 1, or, with options.dense_rows_for_solver and dense rows, those rows (their hard
+// inliers scored under step 1's model with align_solver's thresholds) and the reflection rows.
+void SolverStart(const MatchResult& r, const MatchPipelineOptions& options, Correspondences* corrs, Step1Result* step1);
 
 // The matching half of MatchViews on views already cropped to the working size (normals
 // set), with their crops and RMs given (e.g. the joint refinement's two-view RMs). The

@@ -284,16 +284,27 @@ TEST(MatchBench, DiagnosisFitsStepOneOnOracleRowsFromTheTruth) {
 }
 #endif  // REFLPOSE_HAVE_RENDER
 
+// A blob and the same blob shifted by (kShiftX, kShiftY) (R21 = I, no GBR), and matcher options
+// with the committed feature model, one thread, the sweep alone.
+constexpr double kShiftX = 6.4, kShiftY = -2.7;
+struct ShiftedBlobs {
+  ViewInput v1 = Blob(160, 160, 80, 80, 60), v2 = Blob(170, 160, 80 + kShiftX, 80 + kShiftY, 60);
+  MatchPipelineOptions o;
+  ShiftedBlobs() {
+    o.normal_model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
+    o.threads = 1;
+    o.rm_align.refine = false;
+  }
+};
+
 TEST_F(Matcher, PositionRefinementMovesInliersTowardTheTruth) {
   // The second view shifted by a fraction of a pixel (R21 = I): matches land on crop pixel
   // centres, up to half a pixel off. Moving each inlier to where its normal fits step 1's model
   // (here G21 = I: where n2 = n1) brings the view-2 positions closer to the truth x1 + shift.
-  const double dx = 6.4, dy = -2.7;
-  const ViewInput v1 = Blob(160, 160, 80, 80, 60), v2 = Blob(170, 160, 80 + dx, 80 + dy, 60);
-  MatchPipelineOptions o;
-  o.normal_model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
-  o.threads = 1;
-  o.rm_align.refine = false;
+  ShiftedBlobs b;
+  const double dx = kShiftX, dy = kShiftY;
+  const ViewInput &v1 = b.v1, &v2 = b.v2;
+  MatchPipelineOptions& o = b.o;
   auto mean_error = [&](const MatchResult& r) {
     double e = 0.0;
     int n = 0;
@@ -333,6 +344,35 @@ TEST_F(Matcher, PositionRefinementMovesInliersTowardTheTruth) {
   const double spread_before = depth_spread(plain), spread_after = depth_spread(moved);
   EXPECT_LT(spread_before, 1e8);
   EXPECT_LT(spread_after, 0.95 * spread_before) << "mean |d1 - d2 - median| " << spread_before << " -> " << spread_after << " px";
+}
+
+TEST_F(Matcher, DenseStepOneKeepsTheTrueModelAndGivesDenseRows) {
+  // The second view shifted (R21 = I, no GBR: the true G21 is the identity). The dense
+  // refinement must run, give rows that the refined model carries onto the shift, and keep
+  // G21 at least as close to the truth as step 1 on the matches alone.
+  ShiftedBlobs b;
+  const double dx = kShiftX, dy = kShiftY;
+  const ViewInput &v1 = b.v1, &v2 = b.v2;
+  MatchPipelineOptions& o = b.o;
+  o.dense_step1 = false;
+  const MatchResult plain = MatchViews(v1, v2, o);
+  ASSERT_TRUE(plain.step1.ok);
+  EXPECT_FALSE(plain.dense_applied);
+  o.dense_step1 = true;
+  const MatchResult dense = MatchViews(v1, v2, o);
+  ASSERT_TRUE(dense.step1.ok);
+  ASSERT_TRUE(dense.dense_applied);
+  EXPECT_GT(dense.dense_stats.rows, 300);
+  ASSERT_EQ(dense.dense_rows.size(), static_cast<size_t>(dense.dense_stats.rows));
+  double shift_error = 0.0;
+  for (const PixelNormalCorr& c : dense.dense_rows) shift_error += (c.uv2 - c.uv1 - Vec2(dx, dy)).norm();
+  shift_error /= dense.dense_rows.size();
+  const double e_plain = (plain.step1.model.G21 - Mat3::Identity()).norm();
+  const double e_dense = (dense.step1.model.G21 - Mat3::Identity()).norm();
+  std::printf("[dense step 1] G21 error %.4f -> %.4f, dense rows' mean shift error %.3f px\n", e_plain, e_dense, shift_error);
+  EXPECT_LT(shift_error, 1.0);
+  EXPECT_LT(e_dense, e_plain + 0.01);
+  EXPECT_LT(e_dense, 0.05);
 }
 
 TEST_F(Matcher, BadInputs) {

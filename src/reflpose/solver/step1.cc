@@ -112,7 +112,7 @@ bool ParamsToStep1Model(const double* x, Step1Model* m) {
 }
 
 bool RefineStep1(const Correspondences& corrs, const std::vector<char>& mask,
-                 const Step1Options& opt, Step1Model* m) {
+                 const Step1Options& opt, Step1Model* m, const Step1ExtraTerms& extra, Vec3* t_out) {
   double x[kNumParams];
   if (!Step1ModelToParams(*m, DegToRad(opt.gauge_eta_deg), x)) return false;
   ceres::Problem::Options popt;
@@ -157,8 +157,10 @@ bool RefineStep1(const Correspondences& corrs, const std::vector<char>& mask,
       }
     }
   }
+  if (extra) extra(&problem, x, t);
   problem.SetManifold(x, new ceres::SubsetManifold(kNumParams, {kEta}));
   if (!SolveSmallProblem(&problem, x, kNumParams, opt.refine_max_iterations, 1e-12)) return false;
+  if (t_out) *t_out = Vec3(t[0], t[1], t[2]);
   return ParamsToStep1Model(x, m);
 }
 

@@ -3,6 +3,7 @@
 // scored by g1, then a robust (soft-L1) refit of f1 on the inliers.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,10 @@
 #include "reflpose/solver/cost_functions.h"
 #include "reflpose/solver/options.h"
 #include "reflpose/solver/scores.h"
+
+namespace ceres {
+class Problem;
+}
 
 namespace reflpose {
 
@@ -39,9 +44,16 @@ bool Step1ModelToParams(const Step1Model& m, double gauge_eta, double* x);
 // Step-1 model from a parameter vector (re-normalised).
 bool ParamsToStep1Model(const double* x, Step1Model* m);
 
-// Robust refit of f1 over the masked correspondences, from the model in *m.
+// Adds residual blocks on (x, t) to a refit's problem: x the kNumParams model parameters
+// (cost_functions.h), t the point transform's offset (3; initialised from the rows' depths).
+using Step1ExtraTerms = std::function<void(ceres::Problem* problem, double* x, double* t)>;
+
+// Robust refit of f1 over the masked correspondences, from the model in *m; extra (optional)
+// adds further residual blocks to the same problem (solver/dense_step1.h); *t_out (optional)
+// receives the refit's point-transform offset t (its start when nothing constrained it).
 bool RefineStep1(const Correspondences& corrs, const std::vector<char>& mask,
-                 const Step1Options& opt, Step1Model* m);
+                 const Step1Options& opt, Step1Model* m, const Step1ExtraTerms& extra = {},
+                 Vec3* t_out = nullptr);
 
 Step1Result RunStep1(const Correspondences& corrs, const Step1Options& opt);
 
