@@ -42,6 +42,25 @@ Correspondences UnitRows(const Correspondences& c) {
   return unit;
 }
 
+Correspondences UnitRows(const std::vector<PixelNormalCorr>& rows) {
+  Correspondences c;
+  c.pixel_normal = rows;
+  return UnitRows(c);
+}
+
+// Step 1's score and hard inliers of `model` on `rows` into *res (model untouched); false, and
+// *res unchanged, when fewer than opt.min_inliers rows are inliers.
+bool RescoreStep1(const Correspondences& rows, const Step1Model& model, const Step1Options& opt, Step1Result* res) {
+  std::vector<char> inl;
+  const double g = ScoreStep1(rows, model, opt.pixel_threshold_px, DegToRad(opt.normal_threshold_deg), &inl, opt.depth_threshold_px);
+  const int n = static_cast<int>(std::count(inl.begin(), inl.end(), 1));
+  if (n < opt.min_inliers) return false;
+  res->score = g;
+  res->inliers = std::move(inl);
+  res->num_inliers = n;
+  return true;
+}
+
 // Gate of guided matching: (i, j) is allowed when the step-1 model accepts the pair as an
 // inlier (ScoreStep1's hard-inlier test: pixel residual < tp, both warped-normal angles < tn,
 // both warped normals facing their camera). Matrix products per block, no per-pair solve.
@@ -409,25 +428,17 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
       guided_note = "guided re-matching not used (step 1 failed on the first rows: " + r.step1.message + ")";
     }
     if (dense && r.step1.ok) {
-      const double tp = o.align_solver.step1.pixel_threshold_px, tn = DegToRad(o.align_solver.step1.normal_threshold_deg);
       const DenseStep1View a{&c1.normals, &c1.mask, &D1, r.crop1.x0, r.crop1.y0, r.crop1.side / r.crop1.size};
       const DenseStep1View b{&c2.normals, &c2.mask, &D2, r.crop2.x0, r.crop2.y0, r.crop2.side / r.crop2.size};
       const Correspondences rows = UnitRows(r.corrs);
       Step1Model dm = r.step1.model;
       t1 = std::chrono::steady_clock::now();
       std::vector<PixelNormalCorr> drows;
-      if (DenseRefineStep1(rows, r.step1.inliers, a, b, o.align_solver.step1, o.dense, &dm, &r.dense_stats, &drows)) {
-        std::vector<char> inl;
-        const double g = ScoreStep1(rows, dm, tp, tn, &inl, o.align_solver.step1.depth_threshold_px);
-        const int n = static_cast<int>(std::count(inl.begin(), inl.end(), 1));
-        if (n >= o.align_solver.step1.min_inliers) {
-          r.step1.model = dm;
-          r.step1.score = g;
-          r.step1.inliers = std::move(inl);
-          r.step1.num_inliers = n;
-          r.dense_applied = true;
-          r.dense_rows = std::move(drows);
-        }
+      if (DenseRefineStep1(rows, r.step1.inliers, a, b, o.align_solver.step1, o.dense, &dm, &r.dense_stats, &drows) &&
+          RescoreStep1(rows, dm, o.align_solver.step1, &r.step1)) {
+        r.step1.model = dm;
+        r.dense_applied = true;
+        r.dense_rows = std::move(drows);
       }
       r.time_step1_s += Since(t1);
     }
@@ -465,12 +476,9 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
       std::string refine_note;
       if (o.rm_align.refine) {
         // All nine parameters from the sweep's maxima: step 1's (phi, theta) may be far off.
-        Correspondences rows = UnitRows(r.corrs);
-        Correspondences dense_rows;
-        if (o.dense_rows_in_refinement && r.dense_applied && r.dense_rows.size() >= 4) {
-          dense_rows.pixel_normal = r.dense_rows;
-          dense_rows = UnitRows(dense_rows);
-        }
+        const Correspondences rows = UnitRows(r.corrs);
+        const Correspondences dense_rows =
+            o.dense_rows_in_refinement && r.dense_applied && r.dense_rows.size() >= 4 ? UnitRows(r.dense_rows) : Correspondences{};
         RmRefineInput in;
         in.rows = dense_rows.pixel_normal.empty() ? &rows : &dense_rows;
         in.t_pixel_px = o.align_solver.step1.pixel_threshold_px;
@@ -576,19 +584,10 @@ void SolverStart(const MatchResult& r, const MatchPipelineOptions& o, Correspond
   *corrs = r.corrs;
   *step1 = r.step1;
   if (!o.dense_rows_for_solver || !r.dense_applied || !r.step1.ok || r.dense_rows.size() < 4) return;
-  Correspondences d;
-  d.pixel_normal = r.dense_rows;
-  d = UnitRows(d);
-  std::vector<char> inl;
-  const Step1Options& s1 = o.align_solver.step1;
-  const double g = ScoreStep1(d, r.step1.model, s1.pixel_threshold_px, DegToRad(s1.normal_threshold_deg), &inl, s1.depth_threshold_px);
-  const int n = static_cast<int>(std::count(inl.begin(), inl.end(), 1));
-  if (n < s1.min_inliers) return;
+  Correspondences d = UnitRows(r.dense_rows);
+  if (!RescoreStep1(d, r.step1.model, o.align_solver.step1, step1)) return;
   corrs->pixel_normal = std::move(d.pixel_normal);
   corrs->pixel_normal_weight.clear();
-  step1->score = g;
-  step1->inliers = std::move(inl);
-  step1->num_inliers = n;
 }
 
 }  // namespace reflpose
