@@ -34,4 +34,19 @@ run spread_0.99 --model "$M" --spread-fraction 0.99
 run position3 --model "$M" --position-rounds 3
 run guided_p2_n10 --model "$M" --guided --guided-pixel 2 --guided-normal 10
 run no_step1_depth --model "$M" --no-step1-depth --refine-pixel-weight 1 --no-dense-step1
+# Robust integration of each crop's normals (shape/integrate.h; opt-in) and the s_reg prior's
+# exponents of the eta sweep / the alignment refinement (defaults 0.1 / 0.02).
+run integrate_cauchy_20_0.2 --model "$M" --integrate-robust-iterations 20 --integrate-robust-scale 0.2 --integrate-robust-cauchy
+run integrate_cauchy_50_0.2 --model "$M" --integrate-robust-iterations 50 --integrate-robust-scale 0.2 --integrate-robust-cauchy
+run integrate_huber_20_0.05 --model "$M" --integrate-robust-iterations 20 --integrate-robust-scale 0.05 --integrate-robust-huber
+run sreg_0_0 --model "$M" --align-sreg-exponent 0 --refine-sreg-exponent 0
+run sreg_0.02_0.02 --model "$M" --align-sreg-exponent 0.02 --refine-sreg-exponent 0.02
+run sreg_0.05_0.01 --model "$M" --align-sreg-exponent 0.05 --refine-sreg-exponent 0.01
+run sreg_0.1_0.05 --model "$M" --align-sreg-exponent 0.1 --refine-sreg-exponent 0.05
+run sreg_0.2_0.02 --model "$M" --align-sreg-exponent 0.2 --refine-sreg-exponent 0.02
+run sreg_0.3_0.05 --model "$M" --align-sreg-exponent 0.3 --refine-sreg-exponent 0.05
+run sreg_0.3_0.02 --model "$M" --align-sreg-exponent 0.3 --refine-sreg-exponent 0.02
+run sreg_0.3_0.1 --model "$M" --align-sreg-exponent 0.3 --refine-sreg-exponent 0.1
+run sreg_0.5_0.05 --model "$M" --align-sreg-exponent 0.5 --refine-sreg-exponent 0.05
+run radial_gain --model "$M" --align-radial-gain
 for nm in ${EXTRA_MODELS:-}; do run "${nm%%=*}" --model "${nm#*=}"; done

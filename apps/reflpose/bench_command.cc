@@ -117,6 +117,10 @@ struct BenchMatchArgs {
        dense_rows_in_refinement = MatchPipelineOptions{}.dense_rows_in_refinement,
        dense_rows_for_solver = MatchPipelineOptions{}.dense_rows_for_solver;
   DenseStep1Options dense = MatchPipelineOptions{}.dense;
+  IntegrateOptions integrate = MatchPipelineOptions{}.integrate;
+  double align_sreg_exponent = MatchPipelineOptions{}.rm_align.sreg_exponent;
+  double refine_sreg_exponent = MatchPipelineOptions{}.rm_align.refine_sreg_exponent;
+  bool align_radial_gain = MatchPipelineOptions{}.rm_align.radial_gain;
   double depth_threshold = Step1Options{}.depth_threshold_px, depth_weight = Step1Options{}.depth_weight;
   double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0, refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
   std::vector<double> refine_etas = RmAlignOptions{}.refine_identity_etas_deg;
@@ -212,6 +216,10 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.position_prior_px = a.position_prior;
   o.matcher.dense_step1 = a.dense_step1;
   o.matcher.dense = a.dense;
+  o.matcher.integrate = a.integrate;
+  o.matcher.rm_align.sreg_exponent = a.align_sreg_exponent;
+  o.matcher.rm_align.refine_sreg_exponent = a.refine_sreg_exponent;
+  o.matcher.rm_align.radial_gain = a.align_radial_gain;
   o.matcher.dense_rows_in_refinement = a.dense_rows_in_refinement;
   o.matcher.dense_rows_for_solver = a.dense_rows_for_solver;
   o.matcher.rm_align.score = a.align_score == "correlation"   ? RmAlignScore::kCorrelation
@@ -248,6 +256,8 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   int with = 0, rwith = 0, with_gt = 0, unsolved = 0;
   double vm = 0.0, vprec = 0.0;  // step-1 inliers (geometrically verified matches)
   int vpairs = 0, vwith = 0, v200 = 0;
+  double dm = 0.0, dprec = 0.0;  // dense step 1's rows
+  int dpairs = 0, dwith = 0, d200 = 0;
   std::vector<double> errs, pmatch, rmatch;
   nlohmann::json j;
   for (const auto& p : res) {
@@ -269,6 +279,12 @@ void RunBenchMatch(const BenchMatchArgs& a) {
       if (p.verified > 0) { vprec += static_cast<double>(p.verified_correct) / p.verified; ++vwith; }
       if (p.verified >= 200) ++v200;
     }
+    if (p.dense_rows >= 0) {
+      ++dpairs;
+      dm += p.dense_rows;
+      if (p.dense_rows > 0) { dprec += static_cast<double>(p.dense_correct) / p.dense_rows; ++dwith; }
+      if (p.dense_rows >= 200) ++d200;
+    }
     if (a.solve) {
       if (p.solved) errs.push_back(p.rotation_error_deg);
       else ++unsolved;
@@ -280,6 +296,10 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     if (p.verified >= 0) {
       row["step1_inliers"] = p.verified;
       row["step1_inliers_correct"] = p.verified_correct;
+    }
+    if (p.dense_rows >= 0) {
+      row["dense_rows"] = p.dense_rows;
+      row["dense_rows_correct"] = p.dense_correct;
     }
     if (a.solve) {
       row["solved"] = p.solved;
@@ -297,7 +317,9 @@ void RunBenchMatch(const BenchMatchArgs& a) {
                             {"true_transfer_score", d.true_transfer_score},
                             {"refined_rotation_error_deg", d.refined_rotation_error_deg},
                             {"true_g21_sweep_rotation_error_deg", d.true_g21_sweep_rotation_error_deg},
-                            {"true_g21_sweep_score", d.true_g21_sweep_score}};
+                            {"true_g21_sweep_score", d.true_g21_sweep_score},
+                            {"true_g21_sweep_eta_deg", d.true_g21_sweep_eta_deg},
+                            {"true_g21_true_eta_deg", d.true_g21_true_eta_deg}};
       row["diagnostics"]["step1_g21"] = MatJson(d.step1_g21);
       row["diagnostics"]["closer_raw_fraction"] = d.closer_raw_fraction;
       row["diagnostics"]["closer_true_fraction"] = d.closer_true_fraction;
@@ -328,6 +350,11 @@ void RunBenchMatch(const BenchMatchArgs& a) {
                 "(pairs with inliers) %.4f, %d pairs with >= 200\n",
                 vpairs, vm / vpairs, vwith ? vprec / vwith : 0.0, v200);
   }
+  if (dpairs) {
+    std::printf("  dense step-1 rows (the refined model's correspondences, %d pairs where it ran): mean %.1f, mean "
+                "precision (pairs with rows) %.4f, %d pairs with >= 200\n",
+                dpairs, dm / dpairs, dwith ? dprec / dwith : 0.0, d200);
+  }
   if (a.rm_matcher != "none") {
     std::printf("  reflection (%s): mean matches %.1f, mean precision within %.0f deg (pairs with matches) %.4f, %d pairs without matches\n",
                 a.rm_matcher.c_str(), rm / n, o.correct_rm_deg, mean_rprec, static_cast<int>(res.size()) - rwith);
@@ -347,6 +374,12 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     j["summary"]["mean_step1_inliers"] = vm / vpairs;
     j["summary"]["mean_step1_inlier_precision"] = vwith ? vprec / vwith : 0.0;
     j["summary"]["step1_pairs_with_200_inliers"] = v200;
+  }
+  if (dpairs) {
+    j["summary"]["dense_pairs"] = dpairs;
+    j["summary"]["mean_dense_rows"] = dm / dpairs;
+    j["summary"]["mean_dense_row_precision"] = dwith ? dprec / dwith : 0.0;
+    j["summary"]["dense_pairs_with_200_rows"] = d200;
   }
   if (a.solve) {
     int u5 = 0, u10 = 0;
@@ -586,6 +619,12 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--dense-depth-scale", m->dense.depth_scale_px, "dense step-1 depth residual unit [input px]")->check(CLI::PositiveNumber)->capture_default_str();
   ms->add_option("--dense-normal-weight", m->dense.normal_weight, "dense step-1 normal residual weight")->check(CLI::NonNegativeNumber)->capture_default_str();
   ms->add_option("--dense-gate-depth", m->dense.gate_depth_px, "dense step-1 depth gate [input px]")->check(CLI::PositiveNumber)->capture_default_str();
+  ms->add_option("--integrate-robust-iterations", m->integrate.robust_iterations, "reweighted (Huber) solves after the least-squares integration of each crop's normals (0 = least squares)")->check(CLI::Range(0, 100))->capture_default_str();
+  ms->add_option("--integrate-robust-scale", m->integrate.robust_scale, "the robust integration's scale [crop px]")->check(CLI::PositiveNumber)->capture_default_str();
+  ms->add_flag("--integrate-robust-cauchy,!--integrate-robust-huber", m->integrate.robust_cauchy, "the robust integration's weights: Cauchy (redescending) or Huber")->capture_default_str();
+  ms->add_option("--align-sreg-exponent", m->align_sreg_exponent, "align matcher: exponent e of the s_reg^e prior on the eta sweep's RM score")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_flag("--align-radial-gain,!--no-align-radial-gain", m->align_radial_gain, "align matcher (absdiff score): remove a Fresnel-like gain of -n_z shared by both RMs before scoring")->capture_default_str();
+  ms->add_option("--refine-sreg-exponent", m->refine_sreg_exponent, "align matcher: exponent of the s_reg prior during the refinement")->check(CLI::NonNegativeNumber)->capture_default_str();
   ms->add_option("--out", m->out, "per-pair JSON");
   ms->add_flag("--force", m->force, "overwrite --out");
   ms->callback([m]() { RunBenchMatch(*m); });

@@ -271,5 +271,39 @@ TEST_F(Cli, NoiselessSetsSolvedThroughTheCli) {
   }
 }
 
+// A corrs.json with a "step1" block (as `reflpose match` writes) is solved from that model; a
+// deliberately wrong one shows it is used, and --rerun-step1 runs step 1 on the rows instead.
+TEST_F(Cli, SolveContinuesFromTheFilesStepOneModel) {
+  const std::string c = P("s.corrs.json"), g = P("gt.json"), out = P("pose.json");
+  ASSERT_EQ(Exec("synth --force --seed 3 --pixel-normal 20 --reflection 5 --out " + c + " --gt " + g).code, 0);
+  CorrespondenceFile f = ReadCorrespondenceFile(c);
+  std::ifstream gin(g);
+  const nlohmann::json gj = nlohmann::json::parse(gin);
+  const Mat3 R_true = JsonToMat(gj["R21"], "R21");
+  auto error_of = [&](const std::string& args, std::string* printed) {
+    const ExecResult r = Exec("solve --force --corrs " + c + " --out " + out + args);
+    *printed = r.out;
+    if (r.code != 0) return -1.0;
+    std::ifstream pin(out);
+    const nlohmann::json pj = nlohmann::json::parse(pin);
+    if (!pj["eta_resolved"].get<bool>()) return -1.0;
+    return RotationErrorDeg(JsonToMat(pj["R21"], "R21"), R_true);
+  };
+  std::string printed;
+  Step1Result wrong;  // a step-1 model of no rotation, every row an inlier
+  wrong.ok = true;
+  wrong.model.G21 = Mat3::Identity() / std::sqrt(3.0);
+  wrong.inliers.assign(f.corrs.pixel_normal.size(), 1);
+  f.step1 = wrong;
+  WriteCorrespondenceFile(f, c);
+  const double from_wrong = error_of("", &printed);
+  EXPECT_NE(printed.find("the file's model"), std::string::npos) << printed;
+  EXPECT_TRUE(from_wrong < 0.0 || from_wrong > 1.0) << from_wrong;
+  const double rerun = error_of(" --rerun-step1", &printed);
+  EXPECT_EQ(printed.find("the file's model"), std::string::npos) << printed;
+  EXPECT_GE(rerun, 0.0);
+  EXPECT_LT(rerun, 1e-4);
+}
+
 }  // namespace
 }  // namespace reflpose

@@ -59,13 +59,16 @@ void RunMatch(const MatchArgs& a) {
     throw CommandError(e.what());
   }
   CorrespondenceFile f;
-  f.corrs = r.corrs;
+  // The rows and step-1 model the solver starts from (SolverStart: as `bench match --solve`).
+  Step1Result start;
+  SolverStart(r, o, &f.corrs, &start);
+  if (start.ok) f.step1 = start;
   f.principal_point = Vec2(0.5 * v1.image.width, 0.5 * v1.image.height);
   WriteCorrespondenceFile(f, a.out);
   std::printf("crop %.0f ms, RMs %.0f ms, features %.0f ms, matching %.0f ms (step 1 %.0f, RM sweep %.0f, RM refinement %.0f): "
               "%zu pixel+3D, %zu reflection correspondences\n",
               1e3 * r.time_crop_s, 1e3 * r.time_rm_s, 1e3 * r.time_features_s, 1e3 * r.time_match_s, 1e3 * r.time_step1_s,
-              1e3 * r.time_sweep_s, 1e3 * r.time_refine_s, r.corrs.pixel_normal.size(), r.corrs.reflection.size());
+              1e3 * r.time_sweep_s, 1e3 * r.time_refine_s, f.corrs.pixel_normal.size(), f.corrs.reflection.size());
   if (!r.note.empty()) std::printf("note: %s\n", r.note.c_str());
   if (!a.viz.empty()) {
     // Colour by the solver's consensus: pixel + 3D inliers of the final model (step 1 when

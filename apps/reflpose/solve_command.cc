@@ -15,7 +15,7 @@ namespace {
 
 struct SolveArgs {
   std::string corrs, out, method = "full";
-  bool force = false, no_joint = false, quiet = false;
+  bool force = false, no_joint = false, quiet = false, rerun_step1 = false;
   uint64_t seed = 0;
   int iterations = 1000;
   double t_pixel = 5.0, t_normal = 20.0, t_reflection = 10.0, t_depth = 4.0;
@@ -73,15 +73,26 @@ void RunSolve(const SolveArgs& a) {
     return;
   }
 
-  const SolverReport r = SolveRelativePose(f.corrs, opt);
+  // A file written by `reflpose match` carries the step-1 model the matcher ended with (refined
+  // by the dense step and the RM alignment): continue from it, so that match -> solve gives what
+  // the matcher measured, unless asked to run step 1 afresh on the rows.
+  const bool from_file = f.step1 && !a.rerun_step1;
+  const SolverReport r = from_file ? SolveFromStep1(f.corrs, *f.step1, opt) : SolveRelativePose(f.corrs, opt);
   if (!r.step1_ok) throw CommandError(a.corrs + ": " + r.message, 3);
   nlohmann::json j = PoseReportToJson(r, opt);
   j["method"] = "full";
   WriteJsonFile(j, a.out);
   if (!a.quiet) {
-    std::printf("step 1: %d/%zu pixel+3D inliers, g1 = %.4f, %d RANSAC samples, %.1f ms\n",
-                static_cast<int>(j["inliers"]["pixel_normal"]), f.corrs.pixel_normal.size(),
-                r.step1.score, r.step1.iterations, 1e3 * r.step1.time_s);
+    if (from_file) {
+      std::printf("step 1: the file's model (%d of %zu rows its inliers; --rerun-step1 runs RANSAC instead), "
+                  "%d/%zu pixel+3D inliers after the solve\n",
+                  f.step1->num_inliers, f.corrs.pixel_normal.size(), static_cast<int>(j["inliers"]["pixel_normal"]),
+                  f.corrs.pixel_normal.size());
+    } else {
+      std::printf("step 1: %d/%zu pixel+3D inliers, g1 = %.4f, %d RANSAC samples, %.1f ms\n",
+                  static_cast<int>(j["inliers"]["pixel_normal"]), f.corrs.pixel_normal.size(),
+                  r.step1.score, r.step1.iterations, 1e3 * r.step1.time_s);
+    }
   }
   if (!r.eta_resolved) {
     std::printf("eta NOT resolved (%s). Wrote the step-1 result (G21, phi, theta) to %s "
@@ -122,6 +133,7 @@ void RegisterSolveCommand(CLI::App& app) {
   sub->add_option("--principal-point", a->principal, "cu cv [px] for the translation (default: file's, else 0 0)")->expected(2);
   sub->add_option("--pixels-per-unit", a->pixels_per_unit, "orthographic scale for t21 (default: file's, else 1 = pixels)");
   sub->add_flag("--quiet", a->quiet, "print nothing on success");
+  sub->add_flag("--rerun-step1", a->rerun_step1, "run step 1 (RANSAC) on the rows even when the file carries a step-1 model (\"step1\", written by `reflpose match`)");
   sub->callback([a]() { RunSolve(*a); });
 }
 

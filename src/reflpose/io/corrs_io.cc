@@ -109,6 +109,42 @@ CorrespondenceFile ReadCorrespondenceFile(const std::string& path) {
       f.corrs.pixel_normal[i].d2 = r[1];
     }
   }
+  if (j.contains("step1")) {
+    const json& s = j["step1"];
+    if (!s.is_object()) Fail(path, "\"step1\" is not an object");
+    for (const char* key : {"G21", "phi_rad", "theta_rad", "offset_px", "inliers"}) {
+      if (!s.contains(key)) Fail(path, std::string("\"step1\" has no \"") + key + "\"");
+    }
+    Step1Result r;
+    if (!s["G21"].is_array() || s["G21"].size() != 3) Fail(path, "\"step1\".G21 is not a 3 x 3 array");
+    for (int a = 0; a < 3; ++a) {
+      const auto row = Row(path, s["G21"][a], 3, "\"step1\".G21 row " + std::to_string(a));
+      for (int b = 0; b < 3; ++b) r.model.G21(a, b) = row[b];
+    }
+    if (!(std::abs(r.model.G21.determinant()) > 1e-12)) Fail(path, "\"step1\".G21 is singular");
+    r.model.angles.phi = Number(path, s["phi_rad"], "\"step1\".phi_rad");
+    r.model.angles.theta = Number(path, s["theta_rad"], "\"step1\".theta_rad");
+    r.model.offset = Number(path, s["offset_px"], "\"step1\".offset_px");
+    if (s.contains("score")) r.score = Number(path, s["score"], "\"step1\".score");
+    if (!s["inliers"].is_array()) Fail(path, "\"step1\".inliers is not an array");
+    const size_t n = f.corrs.pixel_normal.size();
+    r.inliers.assign(n, 0);
+    for (size_t i = 0; i < s["inliers"].size(); ++i) {
+      const json& v = s["inliers"][i];
+      const std::string where = "\"step1\".inliers[" + std::to_string(i) + "]";
+      if (!v.is_number_integer()) Fail(path, where + " is not a row index");
+      const long long k = v.get<long long>();
+      if (k < 0 || k >= static_cast<long long>(n)) {
+        Fail(path, where + " = " + std::to_string(k) + " is not a pixel_normal row (0.." + std::to_string(n) + ")");
+      }
+      if (r.inliers[k]) Fail(path, where + " repeats row " + std::to_string(k));
+      r.inliers[k] = 1;
+      ++r.num_inliers;
+    }
+    if (r.num_inliers < 4) Fail(path, "\"step1\" has " + std::to_string(r.num_inliers) + " inliers; at least 4 are needed");
+    r.ok = true;
+    f.step1 = r;
+  }
   if (j.contains("principal_point")) {
     const auto r = Row(path, j["principal_point"], 2, "\"principal_point\"");
     f.principal_point = Vec2(r[0], r[1]);
@@ -140,6 +176,22 @@ void WriteCorrespondenceFile(const CorrespondenceFile& f, const std::string& pat
     json d = json::array();
     for (const auto& c : f.corrs.pixel_normal) d.push_back(c.HasDepth() ? json{c.d1, c.d2} : json());
     j["pixel_normal_depth"] = d;
+  }
+  if (f.step1) {
+    const Step1Result& r = *f.step1;
+    if (!r.ok) throw std::runtime_error(path + ": a failed step 1 cannot be written");
+    json s;
+    s["G21"] = json::array();
+    for (int a = 0; a < 3; ++a) s["G21"].push_back({r.model.G21(a, 0), r.model.G21(a, 1), r.model.G21(a, 2)});
+    s["phi_rad"] = r.model.angles.phi;
+    s["theta_rad"] = r.model.angles.theta;
+    s["offset_px"] = r.model.offset;
+    s["score"] = r.score;
+    s["inliers"] = json::array();
+    for (size_t i = 0; i < r.inliers.size(); ++i) {
+      if (r.inliers[i]) s["inliers"].push_back(i);
+    }
+    j["step1"] = s;
   }
   if (f.principal_point) j["principal_point"] = {f.principal_point->x(), f.principal_point->y()};
   if (f.pixels_per_unit) j["pixels_per_unit"] = *f.pixels_per_unit;

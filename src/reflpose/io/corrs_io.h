@@ -5,6 +5,7 @@
 #include <string>
 
 #include "reflpose/core/types.h"
+#include "reflpose/solver/step1.h"
 
 namespace reflpose {
 
@@ -12,6 +13,11 @@ struct CorrespondenceFile {
   Correspondences corrs;
   std::optional<Vec2> principal_point;    // optional "principal_point": [cu, cv] [px]
   std::optional<double> pixels_per_unit;  // optional "pixels_per_unit" [px per world unit]
+  // optional "step1": the step-1 model the writer ended with (`reflpose match`: step 1 refined
+  // by the dense step and the RM alignment) — {"G21": 3x3, "phi_rad", "theta_rad", "offset_px",
+  // "score", "inliers": [pixel_normal row indices]}. `reflpose solve` continues from it (step 2
+  // on) unless --rerun-step1. Read back with ok = true and num_inliers set.
+  std::optional<Step1Result> step1;
 };
 
 // Reads and checks a correspondence file. Throws std::runtime_error with a one-line

@@ -53,10 +53,11 @@ Vec3 BilinearNormal(const Image& n, const Vec2& p) {
 // The eta sweep on step-1 model m: the rotation error [deg] of its decomposition at the best eta
 // (-1 when the sweep or the decomposition fails); *score gets the sweep's score when it ran.
 double SweepRotationErrorDeg(const Step1Model& m, const MatchResult& r, const RmAlignOptions& ao, const Mat3& R21,
-                             double* score = nullptr) {
+                             double* score = nullptr, double* eta_deg = nullptr) {
   const RmAlignResult ts = AlignRmsOverEta(m, r.rm1, r.rm2, ao);
   if (!ts.ok) return -1.0;
   if (score) *score = ts.correlation;
+  if (eta_deg) *eta_deg = RadToDeg(ts.eta);
   const auto td = DecomposeG21(m.G21, m.angles.phi, ts.eta, m.angles.theta);
   return td ? RotationErrorDeg(td->R21, R21) : -1.0;
 }
@@ -150,7 +151,19 @@ MatchAlignDiagnostics Diagnose(const MatchResult& r, const Mat3& R21, const Gbr&
     Step1Model tm;
     tm.G21 = G21_true;
     tm.angles = pt;
-    d.true_g21_sweep_rotation_error_deg = SweepRotationErrorDeg(tm, r, ao, R21, &d.true_g21_sweep_score);
+    d.true_g21_sweep_rotation_error_deg =
+        SweepRotationErrorDeg(tm, r, ao, R21, &d.true_g21_sweep_score, &d.true_g21_sweep_eta_deg);
+    // The eta of the true G21's (phi, theta) branch whose rotation is the truth (0.1 deg grid).
+    double best_err = 1e9;
+    for (int k = 0; k < 3600; ++k) {
+      const auto td = DecomposeG21(tm.G21, tm.angles.phi, DegToRad(0.1 * k), tm.angles.theta);
+      if (!td) continue;
+      const double e = RotationErrorDeg(td->R21, R21);
+      if (e < best_err) {
+        best_err = e;
+        d.true_g21_true_eta_deg = 0.1 * k;
+      }
+    }
   } else {
     d.step1_g21_rel_error = -1.0;
   }
@@ -228,6 +241,17 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
         }
       }
       p.precision = p.matches ? static_cast<double>(p.correct) / p.matches : 0.0;
+      if (r.dense_applied) {
+        p.dense_rows = static_cast<int>(r.dense_rows.size());
+        p.dense_correct = 0;
+        for (const PixelNormalCorr& c : r.dense_rows) {
+          const int x = std::clamp(static_cast<int>(c.uv1.x()), 0, gt.width - 1);
+          const int y = std::clamp(static_cast<int>(c.uv1.y()), 0, gt.height - 1);
+          if (gt.at(x, y, 2) >= 0.5f && (c.uv2 - Vec2(gt.at(x, y, 0), gt.at(x, y, 1))).norm() <= o.correct_px + 0.75) {
+            ++p.dense_correct;
+          }
+        }
+      }
     }
     // Reflection rows: the true reflected directions in view 2's frame must agree.
     for (const ReflectionCorr& c : r.corrs.reflection) {

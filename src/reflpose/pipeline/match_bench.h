@@ -43,6 +43,8 @@ struct MatchAlignDiagnostics {
   // The sweep (1 deg, 0.1 deg) run on the true G21, (phi, theta): the rotation error at its eta
   // (-1: no eta scored) and its score; tells the RM score's own error from step 1's.
   double true_g21_sweep_rotation_error_deg = -1, true_g21_sweep_score = -1;
+  double true_g21_sweep_eta_deg = -1;  // the eta it chose [0, 360)
+  double true_g21_true_eta_deg = -1;   // the eta of that (phi, theta) branch that gives the true R21
   // Step 1 re-run on oracle rows (each: G21 relative error, (phi, theta) error, rotation error of
   // the eta sweep on that model; -1 where step 1 or the sweep failed): [0] the correct matches as
   // read, [1] those with the view-2 position moved onto the truth and n2 read there (bilinear, full
@@ -79,6 +81,9 @@ struct MatchBenchPair {
   int verified = -1;         // matches that are inliers of the matcher's final step-1 model (0 when
                              // step 1 failed; -1: step 1 not run, e.g. --rm-matcher none, or no ground truth)
   int verified_correct = -1; // of those, correct
+  int dense_rows = -1;       // dense step 1 (MatchResult::dense_rows): rows of its refined model (-1: not
+                             // applied, or no ground truth)
+  int dense_correct = -1;    // of those, within correct_px of the ground truth
   int rm_matches = 0;     // reflection correspondences
   int rm_correct = 0;     // within correct_rm_deg (from the GBRs applied and gt.json's R21)
   double rm_precision = 0.0;

@@ -336,9 +336,9 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
 #pragma omp parallel sections num_threads(2)
     {
 #pragma omp section
-      try { D1 = IntegrateNormals(c1.normals, c1.mask); } catch (...) { e1 = std::current_exception(); }
+      try { D1 = IntegrateNormals(c1.normals, c1.mask, o.integrate); } catch (...) { e1 = std::current_exception(); }
 #pragma omp section
-      try { D2 = IntegrateNormals(c2.normals, c2.mask); } catch (...) { e2 = std::current_exception(); }
+      try { D2 = IntegrateNormals(c2.normals, c2.mask, o.integrate); } catch (...) { e2 = std::current_exception(); }
     }
     if (e1) std::rethrow_exception(e1);
     if (e2) std::rethrow_exception(e2);

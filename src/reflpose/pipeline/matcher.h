@@ -13,6 +13,7 @@
 #include "reflpose/match/rm_sift.h"
 #include "reflpose/pipeline/rm_align.h"
 #include "reflpose/rmap/estimate.h"
+#include "reflpose/shape/integrate.h"
 #include "reflpose/solver/dense_step1.h"
 #include "reflpose/solver/options.h"
 #include "reflpose/solver/step1.h"
@@ -71,6 +72,7 @@ struct MatchPipelineOptions {
   // Integrate each crop's normal map (shape/integrate.h) and give every row its depths
   // (PixelNormalCorr::d1, d2), which step 1 uses unless step1.depth_threshold_px is 0.
   bool integrate_depth = true;
+  IntegrateOptions integrate;  // the integration of both crops (step 1's depths, the dense step)
   int position_rounds = 0;
   double position_window = 2.0;    // [crop px]
   double position_step = 0.25;     // [crop px]

@@ -34,12 +34,17 @@ struct Transfer {
   Mat3 G1T, Rt, G2iT;
   Transfer(const Gbr& g1, const Mat3& R21, const Gbr& g2)
       : G1T(GbrMatrix(g1).transpose()), Rt(R21.transpose()), G2iT(GbrInverseTranspose(g2)) {}
-  std::optional<Vec3> operator()(const Vec3& n1_distorted) const {
-    const Vec3 l2 = Rt * Reflect<double>((G1T * n1_distorted).normalized());
+  // cos1, cos2 (optional): the cosines -n_z of the undistorted normals of the two views.
+  std::optional<Vec3> operator()(const Vec3& n1_distorted, double* cos1 = nullptr, double* cos2 = nullptr) const {
+    const Vec3 n1 = (G1T * n1_distorted).normalized();
+    const Vec3 l2 = Rt * Reflect<double>(n1);
     const Vec3 h = l2 + OmegaO();
     if (h.norm() < 1e-6) return std::nullopt;
-    const Vec3 n2 = (G2iT * h.normalized()).normalized();
+    const Vec3 u2 = h.normalized();
+    const Vec3 n2 = (G2iT * u2).normalized();
     if (n2.z() >= -1e-6) return std::nullopt;  // not visible in view 2
+    if (cos1) *cos1 = std::clamp(-n1.z(), 0.0, 1.0);
+    if (cos2) *cos2 = std::clamp(-u2.z(), 0.0, 1.0);
     return n2;
   }
 };
@@ -56,18 +61,30 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   EtaScore sc;
   sc.plausible = true;
   double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+  // The radial gain's normal equations (radial_gain: sum of z z^T and of z (x - y)).
+  const bool radial = o.radial_gain && o.score == RmAlignScore::kAbsDifference;
+  Eigen::Matrix2d zz = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d zd = Eigen::Vector2d::Zero();
   int n = 0;
   const Transfer transfer(g1, R21, g2);
   for (size_t k = 0; k < t1.size(); ++k) {
-    const std::optional<Vec3> t = transfer(t1[k].n);
+    double cos1 = 1.0, cos2 = 1.0;
+    const std::optional<Vec3> t = radial ? transfer(t1[k].n, &cos1, &cos2) : transfer(t1[k].n);
     if (!t) continue;
     const Vec3& n2 = *t;
     float conf = 0.0f;
     const Vec3 e = rm2.LookupWithConfidence(n2, &conf);
     if (conf < o.min_confidence) continue;
+    Eigen::Vector2d z = Eigen::Vector2d::Zero();
+    if (radial) {
+      const double a1 = 1.0 - cos1, a2 = 1.0 - cos2;
+      z = Eigen::Vector2d(a1 * a1 - a2 * a2, std::pow(a1, 5) - std::pow(a2, 5));
+      zz += 3.0 * z * z.transpose();
+    }
     for (int ch = 0; ch < 3; ++ch) {
       const double x = t1[k].value(ch), y = std::log1p(std::max(e(ch), 0.0) / c2);
       sx += x; sy += y; sxx += x * x; syy += y * y; sxy += x * y;
+      if (radial) zd += z * (x - y);
     }
     ++n;
     if (pairs) pairs->push_back({static_cast<int>(k), n2});
@@ -80,7 +97,11 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   const double prior = std::pow(GbrRegularizer(g1, g2), o.sreg_exponent);
   if (o.score == RmAlignScore::kAbsDifference) {
     // Both views see one environment through one camera: no gain or offset between them.
-    sc.corr = prior * (1.0 - std::sqrt(std::max(sxx - 2 * sxy + syy, 0.0) / N));
+    double ss = sxx - 2 * sxy + syy;
+    // Minus the part of the differences a gain shared by both views explains: a(cos1) - a(cos2)
+    // with a(c) = k1 (1 - c)^2 + k2 (1 - c)^5 (Fresnel: both views see one material).
+    if (radial && zz.determinant() > 1e-12 * (1.0 + zz.squaredNorm())) ss -= zd.dot(zz.ldlt().solve(zd));
+    sc.corr = prior * (1.0 - std::sqrt(std::max(ss, 0.0) / N));
     return sc;
   }
   const double vx = sxx - sx * sx / N, vy = syy - sy * sy / N;

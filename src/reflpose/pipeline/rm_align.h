@@ -34,6 +34,10 @@ struct RmAlignOptions {
   int max_texels = 3000;         // RM1 texels used (an even subsample)
   GbrBounds gbr_bounds;          // eta whose decomposition is implausible is not scored
   double sreg_exponent = 0.1;    // score x s_reg^e (0 = no prior)
+  bool radial_gain = false;      // kAbsDifference: before the RMS, remove the least-squares fit of a
+                                 // gain shared by both views' maps, k1 (1 - c)^2 + k2 (1 - c)^5 of each
+                                 // texel's undistorted -n_z (a Fresnel rim is fixed to the camera and
+                                 // pulls the sweep toward eta = 0)
   // Refinement (RefineRmAlignment): a local search of all nine parameters (phi, eta, theta,
   // both GBRs) for the best sum of the RM agreement and step 1's soft pixel + 3D score.
   bool refine = true;

@@ -7,6 +7,7 @@
 #include "reflpose/testing/mirror_sphere.h"
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "reflpose/core/gbr.h"
@@ -107,6 +108,42 @@ TEST_F(RmAlignSpheres, EveryScoreRecoversEtaAndConcordanceRejectsAFlatMap) {
   EXPECT_GT(ccc_true, 0.9);
   EXPECT_LT(ccc_flat, 0.25);  // only the channels' different means covary (the score pools RGB)
   EXPECT_GT(abs_flat, ccc_flat + 0.3) << "absdiff " << abs_flat << ", concordance " << ccc_flat;
+}
+
+// A rim brightening fixed to the camera (E x (1 + 4 (1 - c)^2), c = -n_z of the texel's
+// undistorted normal) on both maps: the radial gain term removes it from the absdiff score.
+TEST_F(RmAlignSpheres, RadialGainRemovesARimBrighteningFixedToTheCamera) {
+  auto rim = [](const RmGrid& rm, const Gbr& g) {
+    RmGrid out = rm;
+    for (int i = 0; i < out.size(); ++i) {
+      for (int j = 0; j < out.size(); ++j) {
+        if (!out.InDisk(i, j)) continue;
+        const Vec3 n = GbrUndistort(NormalOfDisk(DiskOfPixel(i, j, out.size()), RmLayout::kReflection), g);
+        const double a = 1.0 - std::clamp(-n.z(), 0.0, 1.0);
+        for (int ch = 0; ch < 3; ++ch) out.rgb.at(j, i, ch) *= static_cast<float>(1.0 + 4.0 * a * a);
+      }
+    }
+    return out;
+  };
+  const RmGrid r1 = rim(rm1, g1), r2 = rim(rm2, g2);
+  RmAlignOptions plain, radial;
+  radial.radial_gain = true;
+  const double clean = RmAlignmentScore(rm1, rm2, g1, R21, g2, plain);
+  const double with_rim = RmAlignmentScore(r1, r2, g1, R21, g2, plain);
+  const double removed = RmAlignmentScore(r1, r2, g1, R21, g2, radial);
+  // The rim costs the plain score at the true transfer; the fitted gain gives most of it back.
+  EXPECT_LT(with_rim, clean - 0.01) << clean << " " << with_rim;
+  EXPECT_GT(removed, with_rim + 0.5 * (clean - with_rim)) << clean << " " << with_rim << " " << removed;
+  for (const RmAlignOptions& o : {plain, radial}) {
+    const RmAlignResult a = AlignRmsOverEta(m, r1, r2, o);
+    ASSERT_TRUE(a.ok);
+    const auto d = DecomposeG21(m.G21, m.angles.phi, a.eta, m.angles.theta);
+    ASSERT_TRUE(d.has_value());
+    std::printf("radial gain %d: rotation error %.3f deg\n", o.radial_gain ? 1 : 0, RotationErrorDeg(d->R21, R21));
+    if (o.radial_gain) {
+      EXPECT_LT(RotationErrorDeg(d->R21, R21), 0.5);
+    }
+  }
 }
 
 TEST(RmAlign, RefinementRepairsAWrongStepOneModel) {

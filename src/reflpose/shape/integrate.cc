@@ -12,6 +12,8 @@ namespace reflpose {
 
 std::string IntegrateOptions::Check() const {
   if (!(max_slope > 0.0) || !std::isfinite(max_slope)) return "max_slope must be positive";
+  if (robust_iterations < 0 || robust_iterations > 100) return "robust_iterations must be in [0, 100]";
+  if (!(robust_scale > 0.0) || !std::isfinite(robust_scale)) return "robust_scale must be positive";
   return "";
 }
 
@@ -57,8 +59,9 @@ Image IntegrateNormals(const Image& normals, const Image& mask, const IntegrateO
   for (const std::vector<int>& pix : members) {
     const int n = static_cast<int>(pix.size());
     if (n == 1) continue;
-    std::vector<Eigen::Triplet<double>> trip;
-    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
+    // One difference row per 4-neighbour pair inside the region: z_j - z_i = g, weight w.
+    struct Row { int i, j; double g, w; };
+    std::vector<Row> rows;
     std::vector<int> sorted = pix;
     std::sort(sorted.begin(), sorted.end());
     const std::vector<int>& sp = sorted;
@@ -70,26 +73,48 @@ Image IntegrateNormals(const Image& normals, const Image& mask, const IntegrateO
       for (int dir = 0; dir < 2; ++dir) {
         const int qx = x + (dir == 0), qy = y + (dir == 1);
         if (qx >= W || qy >= H || !inside(qx, qy)) continue;
-        const int j = lidx(qx, qy);
-        const double g = 0.5 * (slope(x, y, dir) + slope(qx, qy, dir));
-        const double w = std::min(-normals.at(x, y, 2), -normals.at(qx, qy, 2));
-        // w (z_j - z_i - g)^2: normal equations of one difference row.
-        trip.emplace_back(i, i, w);
-        trip.emplace_back(j, j, w);
-        trip.emplace_back(i, j, -w);
-        trip.emplace_back(j, i, -w);
-        rhs[i] -= w * g;
-        rhs[j] += w * g;
+        rows.push_back({i, lidx(qx, qy), 0.5 * (slope(x, y, dir) + slope(qx, qy, dir)),
+                        std::min(-normals.at(x, y, 2), -normals.at(qx, qy, 2))});
       }
     }
-    // Gauge: a tiny pull of every pixel toward 0 (the region's mean ends near 0).
-    for (int i = 0; i < n; ++i) trip.emplace_back(i, i, 1e-8);
-    Eigen::SparseMatrix<double> A(n, n);
-    A.setFromTriplets(trip.begin(), trip.end());
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
-    if (solver.info() != Eigen::Success) continue;
-    Eigen::VectorXd z = solver.solve(rhs);
-    if (solver.info() != Eigen::Success) continue;
+    std::vector<double> robust(rows.size(), 1.0);
+    Eigen::VectorXd z;
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
+    bool ok = true;
+    for (int it = 0; it <= o.robust_iterations; ++it) {
+      if (it > 0) {
+        for (size_t k = 0; k < rows.size(); ++k) {
+          const double r = std::abs(z[rows[k].j] - z[rows[k].i] - rows[k].g);
+          robust[k] = o.robust_cauchy ? 1.0 / (1.0 + (r / o.robust_scale) * (r / o.robust_scale)) : (r > o.robust_scale ? o.robust_scale / r : 1.0);
+        }
+      }
+      std::vector<Eigen::Triplet<double>> trip;
+      trip.reserve(4 * rows.size() + n);
+      Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
+      for (size_t k = 0; k < rows.size(); ++k) {
+        const Row& r = rows[k];
+        const double w = r.w * robust[k];
+        // w (z_j - z_i - g)^2: normal equations of one difference row.
+        trip.emplace_back(r.i, r.i, w);
+        trip.emplace_back(r.j, r.j, w);
+        trip.emplace_back(r.i, r.j, -w);
+        trip.emplace_back(r.j, r.i, -w);
+        rhs[r.i] -= w * r.g;
+        rhs[r.j] += w * r.g;
+      }
+      // Gauge: a tiny pull of every pixel toward 0 (the region's mean ends near 0).
+      for (int i = 0; i < n; ++i) trip.emplace_back(i, i, 1e-8);
+      Eigen::SparseMatrix<double> A(n, n);
+      A.setFromTriplets(trip.begin(), trip.end());
+      // The sparsity pattern is the same every iteration: analyse once.
+      if (it == 0) solver.analyzePattern(A);
+      solver.factorize(A);
+      if (solver.info() != Eigen::Success) { ok = false; break; }
+      Eigen::VectorXd zn = solver.solve(rhs);
+      if (solver.info() != Eigen::Success) { ok = false; break; }
+      z = std::move(zn);
+    }
+    if (!ok && z.size() != n) continue;
     z.array() -= z.mean();
     for (int i = 0; i < n; ++i) depth.at(sp[i] % W, sp[i] / W) = static_cast<float>(z[i]);
   }

@@ -12,6 +12,14 @@ namespace reflpose {
 
 struct IntegrateOptions {
   double max_slope = 6.0;   // |dz/du|, |dz/dv| clamp (about 80 deg from the view) [px / px]
+  // Robust integration: after the least-squares solve, this many reweighted solves (IRLS) in
+  // which a difference row whose residual |z_q - z_p - g| exceeds robust_scale is down-weighted
+  // by robust_scale / |residual| (a Huber loss): inconsistent gradients across a depth
+  // discontinuity (self-occlusion) then stay at the discontinuity instead of being spread over
+  // the region. 0 = plain least squares.
+  int robust_iterations = 0;
+  double robust_scale = 0.5;  // [px]
+  bool robust_cauchy = false;  // Cauchy weights 1 / (1 + (r / scale)^2) instead of Huber's
   std::string Check() const;
 };
 

@@ -2,8 +2,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <utility>
+#include <vector>
 
-#include <cmath>
+#include <Eigen/Dense>
 
 #include "reflpose/core/gbr.h"
 #include "reflpose/shape/depth_fit.h"
@@ -150,6 +152,63 @@ TEST(Integrate, DistortedSphereGivesTheDistortedDepth) {
   EXPECT_GT(range, 10.0);
   EXPECT_LT(err, 0.5);
   EXPECT_EQ(z.at(0, 0), 0.0f);  // outside the mask
+}
+
+// A ramp z = 0.5 x occluding a flat background along an oblique boundary: the gradient field
+// is not integrable across the boundary, so least squares bends both sides of it; the robust
+// integration with Cauchy weights cuts the boundary's links and both planes stay closer to
+// planar. Huber weights do not: the mismatch grows along the boundary, and an L1 cost spread
+// over the planes is no dearer than one on the boundary.
+TEST(Integrate, RobustIntegrationKeepsAnOcclusionStepLocal) {
+  const int s = 64;
+  Image mask(s, s, 1, 1.0f), n(s, s, 3);
+  auto in_ramp = [](int x, int y) { return x + 0.5 < 16.0 + 0.6 * (y + 0.5); };
+  const Vec3 ramp = Vec3(0.5, 0.0, -1.0).normalized(), flat(0.0, 0.0, -1.0);
+  for (int y = 0; y < s; ++y)
+    for (int x = 0; x < s; ++x) {
+      const Vec3& v = in_ramp(x, y) ? ramp : flat;
+      for (int c = 0; c < 3; ++c) n.at(x, y, c) = static_cast<float>(v(c));
+    }
+  // Planarity error: each side's depth against its own best plane (mean |residual| over pixels
+  // at least 3 px from the boundary), plane fitted by least squares in (1, x, y).
+  auto planarity = [&](const Image& z) {
+    double total = 0.0;
+    int count = 0;
+    for (int side = 0; side < 2; ++side) {
+      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      std::vector<std::pair<Eigen::Vector3d, double>> pts;
+      for (int y = 0; y < s; ++y)
+        for (int x = 0; x < s; ++x) {
+          const double dist = std::abs((x + 0.5) - 16.0 - 0.6 * (y + 0.5)) / std::sqrt(1.36);
+          if (in_ramp(x, y) != (side == 0) || dist < 3.0) continue;
+          const Eigen::Vector3d f(1.0, x, y);
+          A += f * f.transpose();
+          b += f * z.at(x, y);
+          pts.push_back({f, z.at(x, y)});
+        }
+      const Eigen::Vector3d p = A.ldlt().solve(b);
+      for (const auto& [f, v] : pts) { total += std::abs(f.dot(p) - v); ++count; }
+    }
+    return total / count;
+  };
+  const double ls = planarity(IntegrateNormals(n, mask));
+  IntegrateOptions o;
+  o.robust_iterations = 50;
+  o.robust_scale = 0.2;
+  o.robust_cauchy = true;
+  const double robust = planarity(IntegrateNormals(n, mask, o));
+  o.robust_cauchy = false;  // Huber weights do not cut the step: the jump grows along the boundary
+  const double huber = planarity(IntegrateNormals(n, mask, o));
+  std::printf("[integrate] occlusion step: planarity error least squares %.3f px, Cauchy %.3f px, Huber %.3f px\n", ls, robust, huber);
+  EXPECT_GT(ls, 0.2);
+  EXPECT_LT(robust, 0.5 * ls);
+  EXPECT_GT(huber, 0.8 * ls);
+  o.robust_iterations = -1;
+  EXPECT_THROW(IntegrateNormals(n, mask, o), std::invalid_argument);
+  o.robust_iterations = 2;
+  o.robust_scale = 0.0;
+  EXPECT_THROW(IntegrateNormals(n, mask, o), std::invalid_argument);
 }
 
 TEST(Integrate, BadInputsAndMaskedSampling) {
