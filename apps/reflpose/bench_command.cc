@@ -121,6 +121,7 @@ struct BenchMatchArgs {
   double align_sreg_exponent = MatchPipelineOptions{}.rm_align.sreg_exponent;
   double refine_sreg_exponent = MatchPipelineOptions{}.rm_align.refine_sreg_exponent;
   bool align_radial_gain = MatchPipelineOptions{}.rm_align.radial_gain;
+  int rm_size = MatchPipelineOptions{}.rm.size;
   double depth_threshold = Step1Options{}.depth_threshold_px, depth_weight = Step1Options{}.depth_weight;
   double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0, refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
   std::vector<double> refine_etas = RmAlignOptions{}.refine_identity_etas_deg;
@@ -220,6 +221,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.rm_align.sreg_exponent = a.align_sreg_exponent;
   o.matcher.rm_align.refine_sreg_exponent = a.refine_sreg_exponent;
   o.matcher.rm_align.radial_gain = a.align_radial_gain;
+  o.matcher.rm.size = a.rm_size;
   o.matcher.dense_rows_in_refinement = a.dense_rows_in_refinement;
   o.matcher.dense_rows_for_solver = a.dense_rows_for_solver;
   o.matcher.rm_align.score = a.align_score == "correlation"   ? RmAlignScore::kCorrelation
@@ -623,6 +625,7 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--integrate-robust-scale", m->integrate.robust_scale, "the robust integration's scale [crop px]")->check(CLI::PositiveNumber)->capture_default_str();
   ms->add_flag("--integrate-robust-cauchy,!--integrate-robust-huber", m->integrate.robust_cauchy, "the robust integration's weights: Cauchy (redescending) or Huber")->capture_default_str();
   ms->add_option("--align-sreg-exponent", m->align_sreg_exponent, "align matcher: exponent e of the s_reg^e prior on the eta sweep's RM score")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_option("--rm-size", m->rm_size, "side of the estimated RMs [texels] (the learned RM matcher's model was trained at 128)")->check(CLI::Range(16, 512))->capture_default_str();
   ms->add_flag("--align-radial-gain,!--no-align-radial-gain", m->align_radial_gain, "align matcher (absdiff score): remove a Fresnel-like gain of -n_z shared by both RMs before scoring")->capture_default_str();
   ms->add_option("--refine-sreg-exponent", m->refine_sreg_exponent, "align matcher: exponent of the s_reg prior during the refinement")->check(CLI::NonNegativeNumber)->capture_default_str();
   ms->add_option("--out", m->out, "per-pair JSON");
