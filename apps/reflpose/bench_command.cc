@@ -321,7 +321,9 @@ void RunBenchMatch(const BenchMatchArgs& a) {
                             {"true_g21_sweep_rotation_error_deg", d.true_g21_sweep_rotation_error_deg},
                             {"true_g21_sweep_score", d.true_g21_sweep_score},
                             {"true_g21_sweep_eta_deg", d.true_g21_sweep_eta_deg},
-                            {"true_g21_true_eta_deg", d.true_g21_true_eta_deg}};
+                            {"true_g21_true_eta_deg", d.true_g21_true_eta_deg},
+                            {"true_g21_gtrm_sweep_eta_deg", d.true_g21_gtrm_sweep_eta_deg},
+                            {"true_g21_gtrm_full_sweep_eta_deg", d.true_g21_gtrm_full_sweep_eta_deg}};
       row["diagnostics"]["step1_g21"] = MatJson(d.step1_g21);
       row["diagnostics"]["closer_raw_fraction"] = d.closer_raw_fraction;
       row["diagnostics"]["closer_true_fraction"] = d.closer_true_fraction;

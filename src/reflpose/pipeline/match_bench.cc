@@ -113,8 +113,22 @@ void OracleDepth(const Correspondences& rows, const Image& depth1, const Image& 
   RecordOracle(m, R21, g1, g2, r, mo, k, d);
 }
 
+// The rendered ground-truth RM (reflection layout) seen through g, E'(n) = E(Norm(G^T n)), with
+// the confidence of `support` when given (the estimated map's, so that only the values differ)
+// or the full disk.
+RmGrid DistortedTruthRm(const Image& rgb, const Gbr& g, const RmGrid* support) {
+  RmGrid t = MakeRmGrid(RmLayout::kReflection, rgb.width);
+  t.rgb = rgb;
+  for (int i = 0; i < t.size(); ++i) {
+    for (int j = 0; j < t.size(); ++j) t.confidence.at(j, i) = t.InDisk(i, j) ? 1.0f : 0.0f;
+  }
+  RmGrid d = ResampleGbr(t, g);
+  if (support) d.confidence = support->confidence;
+  return d;
+}
+
 MatchAlignDiagnostics Diagnose(const MatchResult& r, const Mat3& R21, const Gbr& g1, const Gbr& g2,
-                               const RmAlignOptions& ao) {
+                               const RmAlignOptions& ao, const Image* gt_rm1 = nullptr, const Image* gt_rm2 = nullptr) {
   MatchAlignDiagnostics d;
   for (Mat3& g : d.oracle_g21) g.setZero();
   if (!r.step1.ok) return d;
@@ -153,6 +167,17 @@ MatchAlignDiagnostics Diagnose(const MatchResult& r, const Mat3& R21, const Gbr&
     tm.angles = pt;
     d.true_g21_sweep_rotation_error_deg =
         SweepRotationErrorDeg(tm, r, ao, R21, &d.true_g21_sweep_score, &d.true_g21_sweep_eta_deg);
+    // The same sweep on the rendered ground-truth RMs (distorted by the applied GBRs): on the
+    // estimated maps' support, and on the whole disk.
+    if (gt_rm1 && gt_rm2 && !gt_rm1->empty() && gt_rm1->width == r.rm1.size() && gt_rm2->width == r.rm2.size() &&
+        gt_rm1->height == gt_rm1->width && gt_rm2->height == gt_rm2->width) {
+      for (int full = 0; full < 2; ++full) {
+        const RmGrid t1 = DistortedTruthRm(*gt_rm1, g1, full ? nullptr : &r.rm1);
+        const RmGrid t2 = DistortedTruthRm(*gt_rm2, g2, full ? nullptr : &r.rm2);
+        const RmAlignResult ts = AlignRmsOverEta(tm, t1, t2, ao);
+        if (ts.ok) (full ? d.true_g21_gtrm_full_sweep_eta_deg : d.true_g21_gtrm_sweep_eta_deg) = RadToDeg(ts.eta);
+      }
+    }
     // The eta of the true G21's (phi, theta) branch whose rotation is the truth (0.1 deg grid).
     double best_err = 1e9;
     for (int k = 0; k < 3600; ++k) {
@@ -261,7 +286,14 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
       if (RadToDeg(AngleBetween(l2_true, l2)) <= o.correct_rm_deg) ++p.rm_correct;
     }
     p.rm_precision = p.rm_matches ? static_cast<double>(p.rm_correct) / p.rm_matches : 0.0;
-    if (o.diagnose) p.diag = Diagnose(r, R21, g1, g2, matcher.rm_align);
+    if (o.diagnose) {
+      Image gt_rm1, gt_rm2;
+      if (fs::exists(d / "rm1_reflection.exr") && fs::exists(d / "rm2_reflection.exr")) {
+        gt_rm1 = ReadExr((d / "rm1_reflection.exr").string());
+        gt_rm2 = ReadExr((d / "rm2_reflection.exr").string());
+      }
+      p.diag = Diagnose(r, R21, g1, g2, matcher.rm_align, &gt_rm1, &gt_rm2);
+    }
     if (o.diagnose && p.diag.valid && has_dense) {
       Correspondences correct, truepos, dense, fullres, jitter;
       std::mt19937_64 jrng(o.seed * 7919ull + i);

@@ -45,6 +45,9 @@ struct MatchAlignDiagnostics {
   double true_g21_sweep_rotation_error_deg = -1, true_g21_sweep_score = -1;
   double true_g21_sweep_eta_deg = -1;  // the eta it chose [0, 360)
   double true_g21_true_eta_deg = -1;   // the eta of that (phi, theta) branch that gives the true R21
+  // The same sweep on the pair's rendered RMs (rm*_reflection.exr) distorted by the applied GBRs:
+  // with the estimated maps' confidence (only the values differ) and on the whole disk (-1: none).
+  double true_g21_gtrm_sweep_eta_deg = -1, true_g21_gtrm_full_sweep_eta_deg = -1;
   // Step 1 re-run on oracle rows (each: G21 relative error, (phi, theta) error, rotation error of
   // the eta sweep on that model; -1 where step 1 or the sweep failed): [0] the correct matches as
   // read, [1] those with the view-2 position moved onto the truth and n2 read there (bilinear, full
