@@ -227,6 +227,9 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.rm_align.score = a.align_score == "correlation"   ? RmAlignScore::kCorrelation
                              : a.align_score == "concordance" ? RmAlignScore::kConcordance
                                                               : RmAlignScore::kAbsDifference;
+  if (a.align_radial_gain && o.matcher.rm_align.score != RmAlignScore::kAbsDifference) {
+    throw CommandError("--align-radial-gain applies to --align-score absdiff only (got " + a.align_score + ")");
+  }
   o.distort = !a.no_distort;
   o.noise_deg = a.noise;
   o.max_pairs = a.max_pairs;
