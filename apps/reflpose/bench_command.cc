@@ -1,5 +1,6 @@
 // `reflpose bench solver`: the solver study (issue 2, paper supplement C.1).
 #include <algorithm>
+#include <map>
 #include <cstdio>
 #include <numeric>
 #include <filesystem>
@@ -122,6 +123,7 @@ struct BenchMatchArgs {
   double refine_sreg_exponent = MatchPipelineOptions{}.rm_align.refine_sreg_exponent;
   bool align_radial_gain = MatchPipelineOptions{}.rm_align.radial_gain;
   int rm_size = MatchPipelineOptions{}.rm.size;
+  uint64_t ransac_seed = SolverOptions{}.step1.ransac.seed;
   double depth_threshold = Step1Options{}.depth_threshold_px, depth_weight = Step1Options{}.depth_weight;
   double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0, refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
   std::vector<double> refine_etas = RmAlignOptions{}.refine_identity_etas_deg;
@@ -240,6 +242,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.integrate_depth = !a.no_step1_depth;
   o.solver.step1.depth_threshold_px = a.no_step1_depth ? 0.0 : a.depth_threshold;
   o.solver.step1.depth_weight = a.depth_weight;
+  o.solver.step1.ransac.seed = a.ransac_seed;
   o.matcher.rm_align.refine_pixel_weight = a.refine_pixel_weight;
   o.matcher.rm_align.refine_identity_etas_deg = a.refine_etas;
   o.matcher.rm_align.refine_starts = a.refine_starts;
@@ -295,7 +298,8 @@ void RunBenchMatch(const BenchMatchArgs& a) {
       else ++unsolved;
     }
     nlohmann::json row = {{"pair", p.name}, {"matches", p.matches}, {"correct", p.correct}, {"precision", p.precision},
-                          {"rm_matches", p.rm_matches}, {"rm_correct", p.rm_correct}, {"rm_precision", p.rm_precision},
+                          {"rm_matches", p.rm_matches}, {"rm_correct", p.rm_correct}, {"rm_precision", p.rm_precision}, {"material", p.material},
+                          {"align_score", p.align_score}, {"align_objective", p.align_objective},
                           {"time_s", p.time_s}, {"time_features_s", p.time_features_s}, {"time_step1_s", p.time_step1_s},
                           {"time_sweep_s", p.time_sweep_s}, {"time_refine_s", p.time_refine_s}, {"match_note", p.match_note}};
     if (p.verified >= 0) {
@@ -405,6 +409,35 @@ void RunBenchMatch(const BenchMatchArgs& a) {
                              {"median_all_deg", med_all >= 1e8 ? nlohmann::json(nullptr) : nlohmann::json(med_all)},
                              {"p25_deg", Quantile(errs, 0.25)}, {"p75_deg", Quantile(errs, 0.75)}, {"p90_deg", Quantile(errs, 0.9)},
                              {"under_5", u5}, {"under_10", u10}};
+  }
+  if (a.solve) {
+    // Per material (scene.json of rendered pairs): the RM alignment's mirror transfer fits some
+    // materials better than others (docs/matching.md, "Where the errors are").
+    std::map<std::string, std::vector<double>> by, sweep;
+    for (const MatchBenchPair& p : res) {
+      if (p.material.empty()) continue;
+      by[p.material].push_back(p.solved ? p.rotation_error_deg : 1e9);
+      if (a.diagnose) {
+        const double e = p.diag.true_g21_sweep_rotation_error_deg;
+        sweep[p.material].push_back(p.diag.valid && e >= 0.0 ? e : 1e9);
+      }
+    }
+    auto fmt = [](double m) { return m >= 1e8 ? std::string("unresolved") : std::to_string(m).substr(0, 5) + " deg"; };
+    for (const auto& [m, v] : by) {
+      const int u5 = static_cast<int>(std::count_if(v.begin(), v.end(), [](double e) { return e < 5.0; }));
+      const int u10 = static_cast<int>(std::count_if(v.begin(), v.end(), [](double e) { return e < 10.0; }));
+      std::string extra;
+      if (a.diagnose) extra = "; eta sweep on the true G21: median " + fmt(Quantile(sweep[m], 0.5));
+      std::printf("  material %s, %zu pairs: median over all %s, under 5 deg %d, under 10 deg %d%s\n", m.c_str(), v.size(),
+                  fmt(Quantile(v, 0.5)).c_str(), u5, u10, extra.c_str());
+      nlohmann::json mj = {{"pairs", v.size()}, {"under_5", u5}, {"under_10", u10},
+                           {"median_all_deg", Quantile(v, 0.5) >= 1e8 ? nlohmann::json(nullptr) : nlohmann::json(Quantile(v, 0.5))}};
+      if (a.diagnose) {
+        const double s = Quantile(sweep[m], 0.5);
+        mj["true_g21_sweep_median_deg"] = s >= 1e8 ? nlohmann::json(nullptr) : nlohmann::json(s);
+      }
+      j["summary"]["by_material"][m] = mj;
+    }
   }
   if (a.diagnose) PrintDiagnosisSummary(res, &j);
   if (!a.out.empty()) WriteJsonFile(j, a.out);
@@ -631,6 +664,7 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_flag("--integrate-robust-cauchy,!--integrate-robust-huber", m->integrate.robust_cauchy, "the robust integration's weights: Cauchy (redescending) or Huber")->capture_default_str();
   ms->add_option("--align-sreg-exponent", m->align_sreg_exponent, "align matcher: exponent e of the s_reg^e prior on the eta sweep's RM score")->check(CLI::NonNegativeNumber)->capture_default_str();
   ms->add_option("--rm-size", m->rm_size, "side of the estimated RMs [texels] (the learned RM matcher's model was trained at 128)")->check(CLI::Range(16, 512))->capture_default_str();
+  ms->add_option("--ransac-seed", m->ransac_seed, "step 1's RANSAC seed (the matcher's step 1 and the solve)")->capture_default_str();
   ms->add_flag("--align-radial-gain,!--no-align-radial-gain", m->align_radial_gain, "align matcher (absdiff score): remove a Fresnel-like gain of -n_z shared by both RMs before scoring")->capture_default_str();
   ms->add_option("--refine-sreg-exponent", m->refine_sreg_exponent, "align matcher: exponent of the s_reg prior during the refinement")->check(CLI::NonNegativeNumber)->capture_default_str();
   ms->add_option("--out", m->out, "per-pair JSON");

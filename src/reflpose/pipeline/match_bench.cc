@@ -206,6 +206,28 @@ MatchAlignDiagnostics Diagnose(const MatchResult& r, const Mat3& R21, const Gbr&
 
 }  // namespace
 
+// The material class of a pair: scene.json's material type (`reflpose dataset`: "conductor",
+// "dielectric", "lambert", "neural"), else gt.json's Principled BSDF (../shared/pairs: "conductor"
+// when metallic >= 0.5, else "dielectric"); "" when neither says.
+std::string ReadPairMaterial(const std::filesystem::path& dir) {
+  auto read = [](const std::filesystem::path& p) {
+    std::ifstream in(p);
+    return in ? nlohmann::json::parse(in, nullptr, false) : nlohmann::json();
+  };
+  const nlohmann::json s = read(dir / "scene.json");
+  if (s.is_object() && s.contains("material") && s["material"].is_object() && s["material"].contains("type") &&
+      s["material"]["type"].is_string()) {
+    return s["material"]["type"].get<std::string>();
+  }
+  const nlohmann::json g = read(dir / "gt.json");
+  if (g.is_object() && g.contains("material") && g["material"].is_object() && g["material"].contains("metallic") &&
+      g["material"]["metallic"].is_number()) {
+    return g["material"]["metallic"].get<double>() >= 0.5 ? "conductor" : "dielectric";
+  }
+  return "";
+}
+
+
 std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBenchOptions& o,
                                           const std::function<void(const MatchBenchPair&, int, int)>& progress) {
   namespace fs = std::filesystem;
@@ -239,6 +261,7 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     const MatchResult r = MatchViews(v1, v2, matcher);
     MatchBenchPair p;
     p.name = d.filename().string();
+    p.material = ReadPairMaterial(d);
     p.time_s = r.time_features_s + r.time_match_s;
     p.time_features_s = r.time_features_s;
     p.time_step1_s = r.time_step1_s;
@@ -286,6 +309,10 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
       if (RadToDeg(AngleBetween(l2_true, l2)) <= o.correct_rm_deg) ++p.rm_correct;
     }
     p.rm_precision = p.rm_matches ? static_cast<double>(p.rm_correct) / p.rm_matches : 0.0;
+    if (r.align.ok) {
+      p.align_score = r.align.correlation;
+      p.align_objective = r.align.objective;
+    }
     if (o.diagnose) {
       Image gt_rm1, gt_rm2;
       if (fs::exists(d / "rm1_reflection.exr") && fs::exists(d / "rm2_reflection.exr")) {

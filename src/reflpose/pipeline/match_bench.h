@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -78,6 +79,7 @@ struct MatchAlignDiagnostics {
 
 struct MatchBenchPair {
   std::string name;
+  std::string material;   // material class (scene.json's type, or gt.json's metallic; "" when neither)
   int matches = 0;
   int correct = -1;       // within correct_px of the ground truth (corr12.exr); -1: no corr12.exr
   double precision = 0.0; // correct / matches (0 when no match or no ground truth)
@@ -90,6 +92,7 @@ struct MatchBenchPair {
   int rm_matches = 0;     // reflection correspondences
   int rm_correct = 0;     // within correct_rm_deg (from the GBRs applied and gt.json's R21)
   double rm_precision = 0.0;
+  double align_score = -1.0, align_objective = -1.0;  // align matcher: RM score at the answer, refinement objective (-1: none)
   double time_s = 0.0;    // features + matching (both kinds) [s]
   double time_features_s = 0.0, time_step1_s = 0.0, time_sweep_s = 0.0, time_refine_s = 0.0;  // parts of time_s [s]
   bool solved = false;    // solve: eta resolved
@@ -99,6 +102,12 @@ struct MatchBenchPair {
   double time_solve_s = 0.0;
   MatchAlignDiagnostics diag;
 };
+
+// The material class of a pair directory: scene.json's material type (`reflpose dataset`:
+// "conductor", "dielectric", "lambert", "neural"), else gt.json's Principled BSDF
+// (../shared/pairs: "conductor" when metallic >= 0.5, else "dielectric"); "" when neither says
+// (missing or malformed files included).
+std::string ReadPairMaterial(const std::filesystem::path& dir);
 
 // Pair directories need view1/2.exr, mask1/2.png, normal1/2.exr and gt.json (R21);
 // corr12.exr (reflpose dataset) gives the pixel precision, without it (e.g. Blender

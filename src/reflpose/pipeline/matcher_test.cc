@@ -201,6 +201,24 @@ void WriteShiftedPair(const std::filesystem::path& d, int dx, int dy) {
   std::ofstream((d / "gt.json").string()) << R"({"R21": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})";
 }
 
+TEST(MatchBench, PairMaterialComesFromSceneJsonElseFromGtJsonsMetallic) {
+  const std::filesystem::path d = std::filesystem::temp_directory_path() /
+                                  ("reflpose_material_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(d);
+  EXPECT_EQ(ReadPairMaterial(d), "");  // neither file
+  std::ofstream((d / "gt.json").string()) << R"({"R21": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "material": {"metallic": 1.0}})";
+  EXPECT_EQ(ReadPairMaterial(d), "conductor");
+  std::ofstream((d / "gt.json").string()) << R"({"material": {"name": "paint", "metallic": 0.0}})";
+  EXPECT_EQ(ReadPairMaterial(d), "dielectric");
+  std::ofstream((d / "scene.json").string()) << R"({"material": {"type": "neural", "file": "x"}})";
+  EXPECT_EQ(ReadPairMaterial(d), "neural");  // scene.json first
+  std::ofstream((d / "scene.json").string()) << "{ not json";
+  EXPECT_EQ(ReadPairMaterial(d), "dielectric");  // malformed scene.json: gt.json decides
+  std::ofstream((d / "gt.json").string()) << R"({"material": {"metallic": "yes"}})";
+  EXPECT_EQ(ReadPairMaterial(d), "");
+  std::filesystem::remove_all(d);
+}
+
 TEST(MatchBench, StepOneInliersAreASubsetOfTheMatchesAndCountedAgainstTheTruth) {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                     ("reflpose_match_bench_test_" + std::to_string(::getpid()));

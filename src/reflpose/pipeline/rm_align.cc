@@ -404,6 +404,7 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
   RmAlignResult r = sweep;
   r.ok = true;
   r.refined = true;
+  r.objective = best_f;
   r.R21 = R;
   r.g1 = g1;
   r.g2 = g2;

@@ -69,6 +69,7 @@ struct RmAlignResult {
   std::vector<Vec2> px1, px2;            // their texel coordinates (+0.5 centres)
   std::vector<double> sweep;             // correlation per coarse eta (-1: none)
   int plausible_etas = 0;                // coarse etas whose decomposition lies within gbr_bounds
+  double objective = -1.0;               // the refinement's objective at its answer (RM + pixel score; -1: not refined)
   bool refined = false;                  // RefineRmAlignment replaced the sweep's answer with:
   Mat3 R21 = Mat3::Identity();           //   its rotation and GBRs
   Gbr g1, g2;
