@@ -36,6 +36,8 @@ run guided_p2_n10 --model "$M" --guided --guided-pixel 2 --guided-normal 10
 run no_step1_depth --model "$M" --no-step1-depth --refine-pixel-weight 1 --no-dense-step1
 # Robust integration of each crop's normals (shape/integrate.h; opt-in) and the s_reg prior's
 # exponents of the eta sweep / the alignment refinement (defaults 0.1 / 0.02).
+# The material-aware mirror / normal mix of the RM score (docs/matching.md, "Where the errors are").
+run auto_mix_0.75 --model "$M" --align-auto-mix 0.75
 run integrate_cauchy_20_0.2 --model "$M" --integrate-robust-iterations 20 --integrate-robust-scale 0.2 --integrate-robust-cauchy
 run integrate_cauchy_50_0.2 --model "$M" --integrate-robust-iterations 50 --integrate-robust-scale 0.2 --integrate-robust-cauchy
 run integrate_huber_20_0.05 --model "$M" --integrate-robust-iterations 20 --integrate-robust-scale 0.05 --integrate-robust-huber

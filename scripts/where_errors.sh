@@ -2,7 +2,8 @@
 # Where the match -> solve errors come from (docs/matching.md, "Where the errors are"): the first
 # 50 validation pairs ($VAL, default data/test_v2: the scenes choices are made on, never the test
 # split) through `bench match --solve --diagnose` with the default matcher, with inputs made easier
-# (no GBR; no GBR and no noise), with other RANSAC seeds and with the radial gain; then the per-pair
+# (no GBR; no GBR and no noise), with other RANSAC seeds, the radial gain, the mirror / normal mix and
+# its material-aware form; then the per-pair
 # table of scripts/where_errors.py. Writes docs/results/matching/where_errors/*.{json,txt}; existing
 # files are replaced. ONLY="base seed1 ..." runs only the named configurations. (The options tried and
 # removed, tried_options.patch there, apply to commit 9161b6a; their runs used this script's command.)
@@ -29,5 +30,7 @@ clean|--no-distort --noise 0
 seed1|--ransac-seed 1
 seed2|--ransac-seed 2
 radial|--align-radial-gain
+mix|--align-normal-mix
+auto_mix_0.75|--align-auto-mix 0.75
 CONFIGS
 /usr/bin/python3 scripts/where_errors.py "$OUT" | tee "$OUT/summary.md"

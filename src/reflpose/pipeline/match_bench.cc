@@ -312,6 +312,7 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     if (r.align.ok) {
       p.align_score = r.align.correlation;
       p.align_objective = r.align.objective;
+      p.align_mix_weight = r.align.mix_weight;
     }
     if (o.diagnose) {
       Image gt_rm1, gt_rm2;

@@ -471,7 +471,19 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         return;
       }
       auto ts = std::chrono::steady_clock::now();
-      r.align = AlignRmsOverEta(s1.model, rm1, rm2, o.rm_align);
+      // Material-aware mix (RmAlignOptions::auto_mix_weight): the mirror / normal mix only where its
+      // sweep finds a large diffuse-like share.
+      RmAlignOptions align_options = o.rm_align;
+      if (o.rm_align.auto_mix_weight > 0.0) {
+        align_options.normal_transfer_mix = true;
+        r.align = AlignRmsOverEta(s1.model, rm1, rm2, align_options);
+        if (!(r.align.ok && r.align.mix_weight >= o.rm_align.auto_mix_weight)) {
+          align_options.normal_transfer_mix = false;
+          r.align = AlignRmsOverEta(s1.model, rm1, rm2, align_options);
+        }
+      } else {
+        r.align = AlignRmsOverEta(s1.model, rm1, rm2, align_options);
+      }
       r.time_sweep_s = Since(ts);
       std::string refine_note;
       if (o.rm_align.refine) {
@@ -487,7 +499,7 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         Step1Model refined;
         const double eta0 = r.align.eta;
         ts = std::chrono::steady_clock::now();
-        RmAlignResult ra = RefineRmAlignment(s1.model, r.align, rm1, rm2, in, o.rm_align, &refined);
+        RmAlignResult ra = RefineRmAlignment(s1.model, r.align, rm1, rm2, in, align_options, &refined);
         r.time_refine_s = Since(ts);
         if (ra.refined) {
           std::vector<char> inl;

@@ -146,6 +146,40 @@ TEST_F(RmAlignSpheres, RadialGainRemovesARimBrighteningFixedToTheCamera) {
   }
 }
 
+// The mirror / normal mix (normal_transfer_mix, and through its weight auto_mix_weight): on
+// mirror spheres its fitted weight stays small and eta is found; a strong diffuse base that
+// follows the world normal (added to both maps) raises the weight, which is what the matcher's
+// material-aware choice keys on.
+TEST_F(RmAlignSpheres, MixWeightIsSmallForAMirrorAndLargeForADiffuseBase) {
+  auto diffuse = [](const RmGrid& rm, const Gbr& g, const Mat3& R_world_from_view) {
+    RmGrid out = rm;
+    for (int i = 0; i < out.size(); ++i) {
+      for (int j = 0; j < out.size(); ++j) {
+        if (!out.InDisk(i, j) || out.confidence.at(j, i) <= 0.0f) continue;
+        const Vec3 w = R_world_from_view * GbrUndistort(NormalOfDisk(DiskOfPixel(i, j, out.size()), RmLayout::kReflection), g);
+        const double d = 30.0 * (1.0 + 0.8 * w.x() - 0.6 * w.y() + 0.5 * w.x() * w.z());
+        for (int ch = 0; ch < 3; ++ch) out.rgb.at(j, i, ch) += static_cast<float>(d * (1.0 + 0.3 * ch));
+      }
+    }
+    return out;
+  };
+  RmAlignOptions mix;
+  mix.normal_transfer_mix = true;
+  const RmAlignResult mirror = AlignRmsOverEta(m, rm1, rm2, mix);
+  ASSERT_TRUE(mirror.ok);
+  const auto d = DecomposeG21(m.G21, m.angles.phi, mirror.eta, m.angles.theta);
+  ASSERT_TRUE(d.has_value());
+  EXPECT_LT(RotationErrorDeg(d->R21, R21), 1.0);
+  EXPECT_GE(mirror.mix_weight, 0.0);
+  const RmAlignResult base = AlignRmsOverEta(m, diffuse(rm1, g1, Mat3::Identity()), diffuse(rm2, g2, R21), mix);
+  ASSERT_TRUE(base.ok);
+  std::printf("mix weight: mirror %.3f, with a diffuse base %.3f\n", mirror.mix_weight, base.mix_weight);
+  EXPECT_LT(mirror.mix_weight, 0.3);
+  EXPECT_GT(base.mix_weight, 0.5);
+  // Without the mix no weight is reported.
+  EXPECT_EQ(AlignRmsOverEta(m, rm1, rm2).mix_weight, -1.0);
+}
+
 TEST(RmAlign, RefinementRepairsAWrongStepOneModel) {
   // Pixel + 3D rows of a synthetic pair (noise, 30% outliers) and the mirror-sphere RMs of
   // the same rotation and GBRs; step 1's (phi, theta) are 12 and 10 deg off, as on renders.
