@@ -5,7 +5,8 @@ Usage: where_errors.py DIR   (DIR holds base.json and the other configurations' 
 Per configuration: the median rotation error over all pairs (unresolved = infinite), pairs under 5 /
 10 deg, pairs better / worse than base by more than 0.5 deg, and the median error of the eta sweep
 on the true G21 (--diagnose), over all pairs and per material (scene.json's type, as bench match
-writes it); then, over the RANSAC-seed runs (base, seed*), the per-pair minimum / median / maximum.
+writes it); the signed bias of that sweep's eta per material (base); then, over the RANSAC-seed runs
+(base, seed*), the per-pair minimum / median / maximum.
 """
 import glob
 import json
@@ -60,6 +61,18 @@ def main():
         "%s %d pairs, median %s, %d under 5" % (m, sum(1 for p in base.values() if p.get("material", "") == m),
                                                 fmt(med([err(p) for p in base.values() if p.get("material", "") == m])),
                                                 sum(err(p) < 5 for p in base.values() if p.get("material", "") == m)) for m in mats))
+    # Signed bias of the true-G21 sweep's eta (|eta| - |true eta|, both wrapped to (-180, 180]).
+    def wrap(a):
+        return (a + 180.0) % 360.0 - 180.0
+    bias = {}
+    for p in base.values():
+        dg = p.get("diagnostics", {})
+        e, g = dg.get("true_g21_sweep_eta_deg", -1), dg.get("gt_eta_deg")
+        if e is None or e < 0 or g is None:
+            continue
+        bias.setdefault(p.get("material", ""), []).append(abs(wrap(e)) - abs(wrap(g)))
+    print("True-G21 sweep, median of |eta| - |true eta| (base): " + "; ".join(
+        "%s %+.2f deg (%d pairs, range %+.1f to %+.1f)" % (m, med(v), len(v), min(v), max(v)) for m, v in sorted(bias.items())))
     seeds = [n for n in names if n == "base" or n.startswith("seed")]
     if len(seeds) > 1:
         rows = [sorted(err(runs[n][k]) for n in seeds) for k in base if all(k in runs[n] for n in seeds)]
