@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "reflpose/core/gbr.h"
@@ -21,51 +20,6 @@ namespace {
 double RobustScale(const RmGrid& rm, float min_conf) {
   const double m = RmMedianLuminance(rm, min_conf);
   return m < 0.0 ? 1.0 : std::max(m, 1e-9);
-}
-
-// The values the score compares: log(1 + E / c), or (highpass) the texel values as they are.
-inline double ScoreValue(double e, double c, const RmAlignOptions& o) {
-  return o.highpass_sigma > 0.0 ? e : std::log1p(std::max(e, 0.0) / c);
-}
-
-// Both maps' log(1 + E / c1) minus alpha x its confidence-weighted Gaussian blur, scaled by one
-// factor so that RM1's confident values keep their spread (RmAlignOptions::highpass_sigma).
-void HighPassPair(const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& o, RmGrid* h1, RmGrid* h2) {
-  const double c = RobustScale(rm1, o.min_confidence);
-  const int s = rm1.size();
-  auto filter = [&](const RmGrid& rm, RmGrid* out) {
-    cv::Mat v(s, s, CV_32FC3, cv::Scalar(0, 0, 0)), w(s, s, CV_32F, cv::Scalar(0));
-    for (int i = 0; i < s; ++i)
-      for (int j = 0; j < s; ++j) {
-        if (!rm.InDisk(i, j) || rm.confidence.at(j, i) < o.min_confidence) continue;
-        w.at<float>(i, j) = 1.0f;
-        for (int ch = 0; ch < 3; ++ch) v.at<cv::Vec3f>(i, j)[ch] = static_cast<float>(std::log1p(std::max(rm.rgb.at(j, i, ch), 0.0f) / c));
-      }
-    cv::Mat vb, wb;
-    cv::GaussianBlur(v, vb, cv::Size(0, 0), o.highpass_sigma, o.highpass_sigma, cv::BORDER_CONSTANT);
-    cv::GaussianBlur(w, wb, cv::Size(0, 0), o.highpass_sigma, o.highpass_sigma, cv::BORDER_CONSTANT);
-    *out = rm;
-    double raw2 = 0, hp2 = 0, raw1 = 0, hp1 = 0;
-    int n = 0;
-    for (int i = 0; i < s; ++i)
-      for (int j = 0; j < s; ++j) {
-        const float ww = wb.at<float>(i, j);
-        for (int ch = 0; ch < 3; ++ch) {
-          const double raw = std::log1p(std::max(rm.rgb.at(j, i, ch), 0.0f) / c);
-          const double low = ww > 1e-6f ? vb.at<cv::Vec3f>(i, j)[ch] / ww : raw;
-          const double hp = raw - o.highpass_alpha * low;
-          out->rgb.at(j, i, ch) = static_cast<float>(hp);
-          if (w.at<float>(i, j) > 0.0f) { raw1 += raw; raw2 += raw * raw; hp1 += hp; hp2 += hp * hp; ++n; }
-        }
-      }
-    return n > 1 ? std::sqrt(std::max(raw2 / n - (raw1 / n) * (raw1 / n), 0.0) / std::max(hp2 / n - (hp1 / n) * (hp1 / n), 1e-12)) : 1.0;
-  };
-  const double k = filter(rm1, h1);
-  filter(rm2, h2);
-  for (RmGrid* g : {h1, h2})
-    for (int i = 0; i < s; ++i)
-      for (int j = 0; j < s; ++j)
-        for (int ch = 0; ch < 3; ++ch) g->rgb.at(j, i, ch) = static_cast<float>(k * g->rgb.at(j, i, ch));
 }
 
 struct Texel {
@@ -88,9 +42,7 @@ struct Transfer {
     return n2;
   }
   // cos1, cos2 (optional): the cosines -n_z of the undistorted normals of the two views.
-  // a, b (optional): the undistorted normals of both texels in view 1's frame.
-  std::optional<Vec3> operator()(const Vec3& n1_distorted, double* cos1 = nullptr, double* cos2 = nullptr,
-                                 Vec3* a = nullptr, Vec3* b = nullptr) const {
+  std::optional<Vec3> operator()(const Vec3& n1_distorted, double* cos1 = nullptr, double* cos2 = nullptr) const {
     const Vec3 n1 = (G1T * n1_distorted).normalized();
     const Vec3 l2 = Rt * Reflect<double>(n1);
     const Vec3 h = l2 + OmegaO();
@@ -100,18 +52,9 @@ struct Transfer {
     if (n2.z() >= -1e-6) return std::nullopt;  // not visible in view 2
     if (cos1) *cos1 = std::clamp(-n1.z(), 0.0, 1.0);
     if (cos2) *cos2 = std::clamp(-u2.z(), 0.0, 1.0);
-    if (a) *a = n1;
-    if (b) *b = Rt.transpose() * u2;
     return n2;
   }
 };
-
-// Order-1 and -2 real spherical harmonics (unnormalised; the constant cancels in differences).
-inline Eigen::Matrix<double, 8, 1> ShFeatures(const Vec3& n) {
-  Eigen::Matrix<double, 8, 1> f;
-  f << n.x(), n.y(), n.z(), n.x() * n.y(), n.y() * n.z(), n.x() * n.z(), n.x() * n.x() - n.y() * n.y(), 3.0 * n.z() * n.z() - 1.0;
-  return f;
-}
 
 struct EtaScore {
   double corr = -1.0;
@@ -132,15 +75,11 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   Eigen::Vector2d zd = Eigen::Vector2d::Zero();
   const bool mix = o.normal_transfer_mix && o.score == RmAlignScore::kAbsDifference;
   double sdd = 0.0, sed = 0.0;  // mix: sums of d^2 and (x - y_M) d, d = y_N - y_M
-  const bool sh = o.diffuse_sh && o.score == RmAlignScore::kAbsDifference;
-  Eigen::Matrix<double, 8, 8> ff = Eigen::Matrix<double, 8, 8>::Zero();  // sh: sum of f f^T (shared by the channels)
-  Eigen::Matrix<double, 8, 3> fd = Eigen::Matrix<double, 8, 3>::Zero();  // sh: sum of f (x - y) per channel
   int n = 0;
   const Transfer transfer(g1, R21, g2);
   for (size_t k = 0; k < t1.size(); ++k) {
     double cos1 = 1.0, cos2 = 1.0;
-    Vec3 na, nb;
-    const std::optional<Vec3> t = (radial || sh) ? transfer(t1[k].n, &cos1, &cos2, &na, &nb) : transfer(t1[k].n);
+    const std::optional<Vec3> t = radial ? transfer(t1[k].n, &cos1, &cos2) : transfer(t1[k].n);
     if (!t) continue;
     const Vec3& n2 = *t;
     float conf = 0.0f;
@@ -152,11 +91,6 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
       z = Eigen::Vector2d(a1 * a1 - a2 * a2, std::pow(a1, 5) - std::pow(a2, 5));
       zz += 3.0 * z * z.transpose();
     }
-    Eigen::Matrix<double, 8, 1> f = Eigen::Matrix<double, 8, 1>::Zero();
-    if (sh) {
-      f = ShFeatures(na) - ShFeatures(nb);
-      ff += f * f.transpose();
-    }
     Vec3 en = e;
     if (mix) {
       const std::optional<Vec3> tn = transfer.Normal(t1[k].n);
@@ -167,12 +101,11 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
       }
     }
     for (int ch = 0; ch < 3; ++ch) {
-      const double x = t1[k].value(ch), y = ScoreValue(e(ch), c2, o);
+      const double x = t1[k].value(ch), y = std::log1p(std::max(e(ch), 0.0) / c2);
       sx += x; sy += y; sxx += x * x; syy += y * y; sxy += x * y;
       if (radial) zd += z * (x - y);
-      if (sh) fd.col(ch) += f * (x - y);
       if (mix) {
-        const double d = ScoreValue(en(ch), c2, o) - y;
+        const double d = std::log1p(std::max(en(ch), 0.0) / c2) - y;
         sdd += d * d;
         sed += (x - y) * d;
       }
@@ -192,12 +125,7 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
     // Minus the part of the differences a gain shared by both views explains: a(cos1) - a(cos2)
     // with a(c) = k1 (1 - c)^2 + k2 (1 - c)^5 (Fresnel: both views see one material).
     if (radial && zz.determinant() > 1e-12 * (1.0 + zz.squaredNorm())) ss -= zd.dot(zz.ldlt().solve(zd));
-    if (sh && n > 0) {
-      // Ridge of 1e-3 of the mean diagonal keeps the fit defined when the features degenerate.
-      const Eigen::Matrix<double, 8, 8> A = ff + 1e-3 * (ff.trace() / 8.0 + 1e-12) * Eigen::Matrix<double, 8, 8>::Identity();
-      const auto ldlt = A.ldlt();
-      for (int ch = 0; ch < 3; ++ch) ss -= fd.col(ch).dot(ldlt.solve(fd.col(ch)));
-    }
+    // Minus what the fitted mix of view 2's values at the normal transfer explains.
     if (mix && sdd > 1e-12) {
       const double w = std::clamp(sed / sdd, 0.0, 1.0);
       ss += -2.0 * w * sed + w * w * sdd;
@@ -316,7 +244,7 @@ std::vector<Texel> SampleTexels(const RmGrid& rm1, const RmGrid& rm2, const RmAl
       if (!rm1.InDisk(i, j) || rm1.confidence.at(j, i) < o.min_confidence) continue;
       Texel t;
       t.n = NormalOfDisk(DiskOfPixel(i, j, s), RmLayout::kReflection);
-      for (int ch = 0; ch < 3; ++ch) t.value(ch) = ScoreValue(rm1.rgb.at(j, i, ch), c1, o);
+      for (int ch = 0; ch < 3; ++ch) t.value(ch) = std::log1p(std::max(rm1.rgb.at(j, i, ch), 0.0f) / c1);
       t.px = Vec2(j + 0.5, i + 0.5);
       all.push_back(t);
     }
@@ -334,11 +262,7 @@ std::optional<Vec3> TransferReflectionNormal(const Vec3& n1_distorted, const Gbr
   return Transfer(g1, R21, g2)(n1_distorted);
 }
 
-RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1_in, const RmGrid& rm2_in, const RmAlignOptions& o) {
-  RmGrid h1, h2;
-  if (o.highpass_sigma > 0.0) HighPassPair(rm1_in, rm2_in, o, &h1, &h2);
-  const RmGrid& rm1 = o.highpass_sigma > 0.0 ? h1 : rm1_in;
-  const RmGrid& rm2 = o.highpass_sigma > 0.0 ? h2 : rm2_in;
+RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& o) {
   RmAlignResult r;
   const int s = rm1.size();
   double c2 = 1.0;
@@ -384,13 +308,9 @@ RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1_in, const R
   return r;
 }
 
-RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sweep, const RmGrid& rm1_in,
-                                const RmGrid& rm2_in, const RmRefineInput& in, const RmAlignOptions& o,
+RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sweep, const RmGrid& rm1,
+                                const RmGrid& rm2, const RmRefineInput& in, const RmAlignOptions& o,
                                 Step1Model* refined) {
-  RmGrid h1, h2;
-  if (o.highpass_sigma > 0.0 && !rm1_in.empty() && rm1_in.size() == rm2_in.size()) HighPassPair(rm1_in, rm2_in, o, &h1, &h2);
-  const RmGrid& rm1 = h1.empty() ? rm1_in : h1;
-  const RmGrid& rm2 = h2.empty() ? rm2_in : h2;
   if (sweep.sweep.empty() || in.rows == nullptr || in.rows->pixel_normal.empty()) return sweep;
   double c2 = 1.0;
   const std::vector<Texel> t_search = SampleTexels(rm1, rm2, o, &c2, o.refine_texels);
@@ -528,12 +448,8 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
   return r;
 }
 
-double RmAlignmentScore(const RmGrid& rm1_in, const RmGrid& rm2_in, const Gbr& g1, const Mat3& R21, const Gbr& g2,
+double RmAlignmentScore(const RmGrid& rm1, const RmGrid& rm2, const Gbr& g1, const Mat3& R21, const Gbr& g2,
                         const RmAlignOptions& o) {
-  RmGrid h1, h2;
-  if (o.highpass_sigma > 0.0 && !rm1_in.empty() && rm1_in.size() == rm2_in.size()) HighPassPair(rm1_in, rm2_in, o, &h1, &h2);
-  const RmGrid& rm1 = h1.empty() ? rm1_in : h1;
-  const RmGrid& rm2 = h2.empty() ? rm2_in : h2;
   double c2 = 1.0;
   const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels);
   if (t1.empty()) return -1.0;

@@ -34,26 +34,15 @@ struct RmAlignOptions {
   int max_texels = 3000;         // RM1 texels used (an even subsample)
   GbrBounds gbr_bounds;          // eta whose decomposition is implausible is not scored
   double sreg_exponent = 0.1;    // score x s_reg^e (0 = no prior)
-  // > 0: score the high-pass part of log(1 + E / c) instead: minus its confidence-weighted
-  // Gaussian blur of this sigma [texels] on the grid (times highpass_alpha), rescaled to the
-  // spread of the unfiltered values of RM1. Low frequencies (a diffuse or very rough lobe) follow
-  // the normal map rather than the mirror transfer and flatten the score along eta.
-  double highpass_sigma = 0.0;
   // kAbsDifference: each texel is compared with the convex mix (1 - w) y_M + w y_N of view 2's value
   // at the mirror transfer (y_M) and at the normal transfer n2 = R21^T n1 (y_N: where a diffuse lobe,
-  // a function of the world normal, lands), w in [0, 1] fitted per transfer by least squares.
+  // a function of the world normal, lands), w in [0, 1] fitted per transfer by least squares
+  // (docs/matching.md, "Where the errors are"; opt-in).
   bool normal_transfer_mix = false;
   // > 0 (the matcher, pipeline/matcher.h): the sweep first runs with normal_transfer_mix; when its
   // fitted weight w at the best eta is at least this (a diffuse-looking pair) the mix stays on for
   // the refinement, else the plain sweep and refinement run. 0 = off (normal_transfer_mix decides).
   double auto_mix_weight = 0.0;
-  // kAbsDifference: before the RMS, remove (per channel, least squares) the part of the differences x - y
-  // that a smooth function s of the world normal explains, s(a) - s(b) with s in the order-1 and -2 real
-  // spherical harmonics, a and b the undistorted normals of the two texels in view 1's frame: a
-  // diffuse base lit by the shared environment (irradiance: low-order SH) follows the normal, not the
-  // mirror transfer, and biases the sweep on dielectrics.
-  bool diffuse_sh = false;
-  double highpass_alpha = 1.0;
   bool radial_gain = false;      // kAbsDifference: before the RMS, remove the least-squares fit of a
                                  // gain shared by both views' maps, k1 (1 - c)^2 + k2 (1 - c)^5 of each
                                  // texel's undistorted -n_z (a Fresnel rim is fixed to the camera and
