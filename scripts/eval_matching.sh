@@ -30,6 +30,8 @@ run test_gbr_s099_solve --pairs "$TEST" --model "$M" --spread-fraction 0.99 --so
 run test_gbr_s095_ccc_solve --pairs "$TEST" --model "$M" --solve --diagnose --align-score concordance
 # The material-aware mirror / normal mix of the RM score (opt-in; docs/matching.md, "Where the errors are")
 run test_auto_mix_0.75_solve --pairs "$TEST" --model "$M" --solve --diagnose --align-auto-mix 0.75
+# The default before the diffuse-base removal (docs/matching.md, "Diffuse base")
+run test_no_diffuse_base_solve --pairs "$TEST" --model "$M" --solve --diagnose --align-diffuse-base 0
 run test_gbr_s095_scales --pairs "$TEST" --model "$M" --scales 0.8,1,1.25 --rm-matcher none
 run test_nodistort_s095 --pairs "$TEST" --model "$M" --no-distort --rm-matcher none
 # Guided re-matching under step 1's model (opt-in, pipeline/matcher.h): the step-1 gate, and a tighter one.
@@ -56,6 +58,7 @@ if [ -d "$DEV" ]; then
   run dev_gbr_s099_solve --pairs "$DEV" --model "$M" --spread-fraction 0.99 --solve
   run dev_guided --pairs "$DEV" --model "$M" --solve --guided
   run dev_auto_mix_0.75_solve --pairs "$DEV" --model "$M" --solve --diagnose --align-auto-mix 0.75
+  run dev_no_diffuse_base_solve --pairs "$DEV" --model "$M" --solve --diagnose --align-diffuse-base 0
 fi
 # The augmentation ablation at step 4654 (feature_normal_gbr's first run stopped there; the run
 # without augmentation was resumed from step 2000 to 4654 with the same recipe): matching and

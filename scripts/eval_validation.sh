@@ -38,6 +38,10 @@ run no_step1_depth --model "$M" --no-step1-depth --refine-pixel-weight 1 --no-de
 # exponents of the eta sweep / the alignment refinement (defaults 0.1 / 0.02).
 # The material-aware mirror / normal mix of the RM score (docs/matching.md, "Where the errors are").
 run auto_mix_0.75 --model "$M" --align-auto-mix 0.75
+# The diffuse-base removal (default since its revision; docs/matching.md, "Diffuse base"): off, and the
+# degree-3 base.
+run no_diffuse_base --model "$M" --align-diffuse-base 0
+run diffuse_base_order3 --model "$M" --align-diffuse-base-order 3
 run integrate_cauchy_20_0.2 --model "$M" --integrate-robust-iterations 20 --integrate-robust-scale 0.2 --integrate-robust-cauchy
 run integrate_cauchy_50_0.2 --model "$M" --integrate-robust-iterations 50 --integrate-robust-scale 0.2 --integrate-robust-cauchy
 run integrate_huber_20_0.05 --model "$M" --integrate-robust-iterations 20 --integrate-robust-scale 0.05 --integrate-robust-huber

@@ -7,6 +7,8 @@
 # table of scripts/where_errors.py. Writes docs/results/matching/where_errors/*.{json,txt}; existing
 # files are replaced. ONLY="base seed1 ..." runs only the named configurations. (The options tried and
 # removed, tried_options.patch there, apply to commit 9161b6a; their runs used this script's command.)
+# before_diffuse_base/ there holds this script's output for commit 2e9f80e, before the diffuse-base
+# removal became the default; `no_diffuse_base` below reproduces its base run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VAL=${VAL:-data/test_v2}
@@ -32,5 +34,7 @@ seed2|--ransac-seed 2
 radial|--align-radial-gain
 mix|--align-normal-mix
 auto_mix_0.75|--align-auto-mix 0.75
+no_diffuse_base|--align-diffuse-base 0
+always_diffuse_base|--align-diffuse-base-min-share 0
 CONFIGS
 /usr/bin/python3 scripts/where_errors.py "$OUT" | tee "$OUT/summary.md"

@@ -126,6 +126,9 @@ struct BenchMatchArgs {
   uint64_t ransac_seed = SolverOptions{}.step1.ransac.seed;
   bool align_normal_mix = RmAlignOptions{}.normal_transfer_mix;
   double align_auto_mix = RmAlignOptions{}.auto_mix_weight;
+  double align_diffuse_base = RmAlignOptions{}.diffuse_base;
+  int align_diffuse_base_order = RmAlignOptions{}.diffuse_base_order;
+  double align_diffuse_base_min_share = RmAlignOptions{}.diffuse_base_min_share;
   double depth_threshold = Step1Options{}.depth_threshold_px, depth_weight = Step1Options{}.depth_weight;
   double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0, refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
   std::vector<double> refine_etas = RmAlignOptions{}.refine_identity_etas_deg;
@@ -247,6 +250,9 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.solver.step1.ransac.seed = a.ransac_seed;
   o.matcher.rm_align.normal_transfer_mix = a.align_normal_mix;
   o.matcher.rm_align.auto_mix_weight = a.align_auto_mix;
+  o.matcher.rm_align.diffuse_base = a.align_diffuse_base;
+  o.matcher.rm_align.diffuse_base_order = a.align_diffuse_base_order;
+  o.matcher.rm_align.diffuse_base_min_share = a.align_diffuse_base_min_share;
   o.matcher.rm_align.refine_pixel_weight = a.refine_pixel_weight;
   o.matcher.rm_align.refine_identity_etas_deg = a.refine_etas;
   o.matcher.rm_align.refine_starts = a.refine_starts;
@@ -303,7 +309,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     }
     nlohmann::json row = {{"pair", p.name}, {"matches", p.matches}, {"correct", p.correct}, {"precision", p.precision},
                           {"rm_matches", p.rm_matches}, {"rm_correct", p.rm_correct}, {"rm_precision", p.rm_precision}, {"material", p.material},
-                          {"align_score", p.align_score}, {"align_objective", p.align_objective}, {"align_mix_weight", p.align_mix_weight},
+                          {"align_score", p.align_score}, {"align_objective", p.align_objective}, {"align_mix_weight", p.align_mix_weight}, {"align_base_share", p.align_base_share},
                           {"time_s", p.time_s}, {"time_features_s", p.time_features_s}, {"time_step1_s", p.time_step1_s},
                           {"time_sweep_s", p.time_sweep_s}, {"time_refine_s", p.time_refine_s}, {"match_note", p.match_note}};
     if (p.verified >= 0) {
@@ -669,6 +675,9 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--align-sreg-exponent", m->align_sreg_exponent, "align matcher: exponent e of the s_reg^e prior on the eta sweep's RM score")->check(CLI::NonNegativeNumber)->capture_default_str();
   ms->add_option("--rm-size", m->rm_size, "side of the estimated RMs [texels] (the learned RM matcher's model was trained at 128)")->check(CLI::Range(16, 512))->capture_default_str();
   ms->add_flag("--align-normal-mix,!--no-align-normal-mix", m->align_normal_mix, "align matcher (absdiff score): compare each texel with a fitted mix of view 2's values at the mirror and at the normal transfer (a diffuse base follows the normal)")->capture_default_str();
+  ms->add_option("--align-diffuse-base", m->align_diffuse_base, "align matcher: subtract this share of each RM's diffuse base (a smooth lower envelope of both RMs under step 1's normal transfer) before scoring (0 = off)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  ms->add_option("--align-diffuse-base-min-share", m->align_diffuse_base_min_share, "align matcher: remove the diffuse base only where it holds at least this share of view 1's RM energy (0 = always)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  ms->add_option("--align-diffuse-base-order", m->align_diffuse_base_order, "align matcher: polynomial degree of the diffuse base (1-3)")->check(CLI::Range(1, 3))->capture_default_str();
   ms->add_option("--align-auto-mix", m->align_auto_mix, "align matcher: --align-normal-mix only where its sweep's fitted weight is at least this (0 = off)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   ms->add_option("--ransac-seed", m->ransac_seed, "step 1's RANSAC seed (the matcher's step 1 and the solve)")->capture_default_str();
   ms->add_flag("--align-radial-gain,!--no-align-radial-gain", m->align_radial_gain, "align matcher (absdiff score): remove a Fresnel-like gain of -n_z shared by both RMs before scoring")->capture_default_str();

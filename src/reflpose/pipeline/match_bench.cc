@@ -313,6 +313,7 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
       p.align_score = r.align.correlation;
       p.align_objective = r.align.objective;
       p.align_mix_weight = r.align.mix_weight;
+      p.align_base_share = r.align.base_share;
     }
     if (o.diagnose) {
       Image gt_rm1, gt_rm2;

@@ -93,6 +93,7 @@ struct MatchBenchPair {
   int rm_correct = 0;     // within correct_rm_deg (from the GBRs applied and gt.json's R21)
   double rm_precision = 0.0;
   double align_score = -1.0, align_objective = -1.0;  // align matcher: RM score at the answer, refinement objective (-1: none)
+  double align_base_share = -1.0;  // align matcher with --align-diffuse-base: the base's share of view 1's RM energy (-1: none)
   double align_mix_weight = -1.0;  // align matcher with the mirror / normal mix: its fitted weight at the answer (-1: none)
   double time_s = 0.0;    // features + matching (both kinds) [s]
   double time_features_s = 0.0, time_step1_s = 0.0, time_sweep_s = 0.0, time_refine_s = 0.0;  // parts of time_s [s]

@@ -230,14 +230,14 @@ bool ModelOfTransfer(const Mat3& R21, const Gbr& g1, const Gbr& g2, const Corres
 
 // rm1's confident texels (an even subsample of at most max_texels) and the scales c1, c2.
 std::vector<Texel> SampleTexels(const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& o, double* c2,
-                                int max_texels) {
+                                int max_texels, double c_fixed = 0.0) {
   if (rm1.empty() || rm2.empty() || rm1.size() != rm2.size()) throw std::invalid_argument("RM alignment: RMs must be non-empty and of one size");
   if (rm1.layout != RmLayout::kReflection || rm2.layout != RmLayout::kReflection) {
     throw std::invalid_argument("RM alignment: RMs must be in the reflection layout");
   }
   const int s = rm1.size();
-  const double c1 = RobustScale(rm1, o.min_confidence);
-  *c2 = o.score == RmAlignScore::kCorrelation ? RobustScale(rm2, o.min_confidence) : c1;
+  const double c1 = c_fixed > 0.0 ? c_fixed : RobustScale(rm1, o.min_confidence);
+  *c2 = o.score == RmAlignScore::kCorrelation ? (c_fixed > 0.0 ? c_fixed : RobustScale(rm2, o.min_confidence)) : c1;
   std::vector<Texel> all;
   for (int i = 0; i < s; ++i) {
     for (int j = 0; j < s; ++j) {
@@ -256,17 +256,149 @@ std::vector<Texel> SampleTexels(const RmGrid& rm1, const RmGrid& rm2, const RmAl
   return t1;
 }
 
+
+// The polynomial basis of the diffuse base in a unit normal: degree 2 (9 terms, the span of the
+// real spherical harmonics of order <= 2) or 3 (16).
+int BaseTerms(int order) { return order >= 3 ? 16 : (order == 2 ? 9 : 4); }
+void BaseBasis(const Vec3& n, int order, double* b) {
+  const double x = n.x(), y = n.y(), z = n.z();
+  b[0] = 1.0; b[1] = x; b[2] = y; b[3] = z;
+  if (order < 2) return;
+  b[4] = x * y; b[5] = x * z; b[6] = y * z; b[7] = x * x - y * y; b[8] = 3.0 * z * z - 1.0;
+  if (order < 3) return;
+  b[9] = x * (x * x - 3.0 * y * y); b[10] = y * (3.0 * x * x - y * y); b[11] = z * (x * x - y * y); b[12] = x * y * z;
+  b[13] = x * (5.0 * z * z - 1.0); b[14] = y * (5.0 * z * z - 1.0); b[15] = z * (5.0 * z * z - 3.0);
+}
+
+// One view's base (see RemoveDiffuseBase): `self`'s confident texels, each the per-channel
+// minimum with `other` at the transferred normal Norm(T n) where that is visible and confident.
+RmGrid OneDiffuseBase(const RmGrid& self, const RmGrid& other, const Mat3& T, const RmAlignOptions& o) {
+  const int s = self.size(), order = o.diffuse_base_order, nb = BaseTerms(order);
+  std::vector<Vec3> normals;
+  std::vector<Vec3> values;
+  std::vector<std::pair<int, int>> where;
+  for (int i = 0; i < s; ++i) {
+    for (int j = 0; j < s; ++j) {
+      if (!self.InDisk(i, j) || self.confidence.at(j, i) < o.min_confidence) continue;
+      const Vec3 n = NormalOfDisk(DiskOfPixel(i, j, s), RmLayout::kReflection);
+      Vec3 v(self.rgb.at(j, i, 0), self.rgb.at(j, i, 1), self.rgb.at(j, i, 2));
+      const Vec3 t = (T * n).normalized();
+      if (t.z() < -1e-6) {
+        float conf = 0.0f;
+        const Vec3 e = other.LookupWithConfidence(t, &conf);
+        if (conf >= o.min_confidence) v = v.cwiseMin(e);
+      }
+      normals.push_back(n);
+      values.push_back(v.cwiseMax(Vec3::Zero()));
+    }
+  }
+  RmGrid base = self;
+  base.rgb.data.assign(base.rgb.data.size(), 0.0f);
+  if (static_cast<int>(normals.size()) < 3 * nb) return base;  // too few texels: no base
+  Eigen::MatrixXd A(normals.size(), nb);
+  for (size_t k = 0; k < normals.size(); ++k) {
+    double b[16];
+    BaseBasis(normals[k], order, b);
+    for (int q = 0; q < nb; ++q) A(k, q) = b[q];
+  }
+  Eigen::MatrixXd AtA = A.transpose() * A;
+  AtA.diagonal().array() += 1e-6 * (AtA.trace() / nb);
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(AtA);
+  Eigen::MatrixXd coef(nb, 3);
+  for (int ch = 0; ch < 3; ++ch) {
+    Eigen::VectorXd v(normals.size());
+    for (size_t k = 0; k < normals.size(); ++k) v(k) = values[k](ch);
+    Eigen::VectorXd c = ldlt.solve(A.transpose() * v);
+    for (int it = 1; it < o.diffuse_base_iterations; ++it) {
+      v = v.cwiseMin(A * c);  // clamp the data to the fit: the fit sinks under the highlights
+      c = ldlt.solve(A.transpose() * v);
+    }
+    coef.col(ch) = c;
+  }
+  for (int i = 0; i < s; ++i) {
+    for (int j = 0; j < s; ++j) {
+      if (!self.InDisk(i, j)) continue;
+      double b[16];
+      BaseBasis(NormalOfDisk(DiskOfPixel(i, j, s), RmLayout::kReflection), order, b);
+      for (int ch = 0; ch < 3; ++ch) {
+        double d = 0.0;
+        for (int q = 0; q < nb; ++q) d += b[q] * coef(q, ch);
+        base.rgb.at(j, i, ch) = static_cast<float>(std::max(d, 0.0));
+      }
+    }
+  }
+  return base;
+}
+
+}  // namespace
+
+void RemoveDiffuseBase(const RmGrid& rm1, const RmGrid& rm2, const Mat3& G21, const RmAlignOptions& o, RmGrid* out1,
+                       RmGrid* out2, double* share) {
+  if (rm1.empty() || rm2.empty() || rm1.size() != rm2.size()) throw std::invalid_argument("RemoveDiffuseBase: RMs must be non-empty and of one size");
+  if (rm1.layout != RmLayout::kReflection || rm2.layout != RmLayout::kReflection) {
+    throw std::invalid_argument("RemoveDiffuseBase: RMs must be in the reflection layout");
+  }
+  if (!(std::abs(G21.determinant()) > 1e-12)) throw std::invalid_argument("RemoveDiffuseBase: singular G21");
+  // n1' ~ G21 n2' (positive scale: det G21 > 0 after NormalizeG21; any positive multiple works).
+  const Mat3 T21 = G21.determinant() > 0 ? G21 : Mat3(-G21);
+  const RmGrid b1 = OneDiffuseBase(rm1, rm2, T21.inverse(), o);
+  const RmGrid b2 = OneDiffuseBase(rm2, rm1, T21, o);
+  const float a = static_cast<float>(o.diffuse_base);
+  *out1 = rm1;
+  *out2 = rm2;
+  for (size_t k = 0; k < out1->rgb.data.size(); ++k) out1->rgb.data[k] = std::max(rm1.rgb.data[k] - a * b1.rgb.data[k], 0.0f);
+  for (size_t k = 0; k < out2->rgb.data.size(); ++k) out2->rgb.data[k] = std::max(rm2.rgb.data[k] - a * b2.rgb.data[k], 0.0f);
+  if (share) {
+    double e = 0.0, b = 0.0;
+    const int s = rm1.size();
+    for (int i = 0; i < s; ++i)
+      for (int j = 0; j < s; ++j) {
+        if (!rm1.InDisk(i, j) || rm1.confidence.at(j, i) < o.min_confidence) continue;
+        for (int ch = 0; ch < 3; ++ch) {
+          e += std::max(rm1.rgb.at(j, i, ch), 0.0f);
+          b += std::min(b1.rgb.at(j, i, ch), std::max(rm1.rgb.at(j, i, ch), 0.0f));
+        }
+      }
+    *share = e > 0.0 ? b / e : 0.0;
+  }
+}
+
+namespace {
+// The maps the scores compare: the inputs, or with options.diffuse_base > 0 (and a base share of
+// at least options.diffuse_base_min_share) the inputs less their diffuse bases under G21; *c gets the log scale of the inputs' rm1 (the base removal would
+// otherwise shrink it to the noise floor), 0 when the inputs are used as they are.
+struct ScoredMaps {
+  RmGrid b1, b2;
+  const RmGrid* rm1;
+  const RmGrid* rm2;
+  double c = 0.0;
+  double share = -1.0;
+  ScoredMaps(const RmGrid& r1, const RmGrid& r2, const Mat3& G21, const RmAlignOptions& o) : rm1(&r1), rm2(&r2) {
+    if (!(o.diffuse_base > 0.0)) return;
+    if (r1.empty() || r2.empty() || r1.size() != r2.size() || r1.layout != RmLayout::kReflection ||
+        r2.layout != RmLayout::kReflection) return;  // SampleTexels reports it
+    RemoveDiffuseBase(r1, r2, G21, o, &b1, &b2, &share);
+    if (share < o.diffuse_base_min_share) return;  // a mirror-like pair: the maps as they are
+    c = RobustScale(r1, o.min_confidence);
+    rm1 = &b1;
+    rm2 = &b2;
+  }
+};
+
 }  // namespace
 
 std::optional<Vec3> TransferReflectionNormal(const Vec3& n1_distorted, const Gbr& g1, const Mat3& R21, const Gbr& g2) {
   return Transfer(g1, R21, g2)(n1_distorted);
 }
 
-RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& o) {
+RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1_in, const RmGrid& rm2_in, const RmAlignOptions& o) {
   RmAlignResult r;
+  const ScoredMaps maps(rm1_in, rm2_in, m.G21, o);
+  const RmGrid& rm1 = *maps.rm1;
+  const RmGrid& rm2 = *maps.rm2;
   const int s = rm1.size();
   double c2 = 1.0;
-  const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels);
+  const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels, maps.c);
   if (t1.empty()) return r;
 
   const int nc = static_cast<int>(std::lround(360.0 / o.coarse_step_deg));
@@ -304,16 +436,21 @@ RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1, const RmGr
   r.correlation = sc.corr;
   r.overlap = sc.overlap;
   r.mix_weight = sc.mix_w;
+  r.base_share = maps.share;
   SetRows(t1, pairs, s, o, &r);
   return r;
 }
 
-RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sweep, const RmGrid& rm1,
-                                const RmGrid& rm2, const RmRefineInput& in, const RmAlignOptions& o,
+RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sweep, const RmGrid& rm1_in,
+                                const RmGrid& rm2_in, const RmRefineInput& in, const RmAlignOptions& o,
                                 Step1Model* refined) {
   if (sweep.sweep.empty() || in.rows == nullptr || in.rows->pixel_normal.empty()) return sweep;
+  // The bases of step 1's normal transfer (the sweep's), kept through the search.
+  const ScoredMaps maps(rm1_in, rm2_in, step1.G21, o);
+  const RmGrid& rm1 = *maps.rm1;
+  const RmGrid& rm2 = *maps.rm2;
   double c2 = 1.0;
-  const std::vector<Texel> t_search = SampleTexels(rm1, rm2, o, &c2, o.refine_texels);
+  const std::vector<Texel> t_search = SampleTexels(rm1, rm2, o, &c2, o.refine_texels, maps.c);
   if (t_search.empty()) return sweep;
   // An even subsample of the pixel + 3D rows for the search.
   Correspondences rows;
@@ -428,7 +565,7 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
   Step1Model m;
   if (!ModelOfTransfer(R, g1, g2, *in.rows, &m)) return sweep;
   // Rows and score at the refined transfer with the full texel set (as the sweep reports).
-  const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels);
+  const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels, maps.c);
   std::vector<std::pair<int, Vec3>> pairs;
   const EtaScore sc = ScoreTransfer(g1, R, g2, t1, rm2, c2, o, &pairs);
   if (sc.corr <= -1.0) return sweep;
@@ -443,15 +580,19 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
   r.correlation = sc.corr;
   r.overlap = sc.overlap;
   r.mix_weight = sc.mix_w;
+  r.base_share = maps.share;
   SetRows(t1, pairs, rm1.size(), o, &r);
   *refined = m;
   return r;
 }
 
-double RmAlignmentScore(const RmGrid& rm1, const RmGrid& rm2, const Gbr& g1, const Mat3& R21, const Gbr& g2,
+double RmAlignmentScore(const RmGrid& rm1_in, const RmGrid& rm2_in, const Gbr& g1, const Mat3& R21, const Gbr& g2,
                         const RmAlignOptions& o) {
+  const ScoredMaps maps(rm1_in, rm2_in, CombinedTransform(R21, g1, g2), o);
+  const RmGrid& rm1 = *maps.rm1;
+  const RmGrid& rm2 = *maps.rm2;
   double c2 = 1.0;
-  const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels);
+  const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels, maps.c);
   if (t1.empty()) return -1.0;
   return ScoreTransfer(g1, R21, g2, t1, rm2, c2, o, nullptr).corr;
 }

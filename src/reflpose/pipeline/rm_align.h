@@ -43,6 +43,18 @@ struct RmAlignOptions {
   // fitted weight w at the best eta is at least this (a diffuse-looking pair) the mix stays on for
   // the refinement, else the plain sweep and refinement run. 0 = off (normal_transfer_mix decides).
   double auto_mix_weight = 0.0;
+  // > 0: before scoring, subtract this share of each RM's diffuse base (RemoveDiffuseBase below):
+  // a smooth lower envelope of the two RMs under the normal transfer, which step 1's G21 fixes
+  // for every eta. A base that is a function of the world normal (a dielectric's diffuse lobe)
+  // carries no information on eta but pulls the mirror sweep toward small rotations. 0 = off.
+  // Default on, with the share threshold below (chosen on the first 50 validation pairs, where
+  // every conductor's share was below 0.63 and most dielectrics' above 0.67; docs/matching.md,
+  // "Diffuse base").
+  double diffuse_base = 1.0;
+  int diffuse_base_order = 2;       // polynomial degree (2: 9 terms, 3: 16) of the base in the distorted normal
+  int diffuse_base_iterations = 10; // lower-envelope rounds: fit, then clamp the data to the fit
+  double diffuse_base_min_share = 0.65;  // the base is removed only where it holds at least this share of
+                                        // view 1's RM energy (a diffuse-looking pair; RmAlignResult::base_share)
   bool radial_gain = false;      // kAbsDifference: before the RMS, remove the least-squares fit of a
                                  // gain shared by both views' maps, k1 (1 - c)^2 + k2 (1 - c)^5 of each
                                  // texel's undistorted -n_z (a Fresnel rim is fixed to the camera and
@@ -78,6 +90,7 @@ struct RmAlignResult {
   std::vector<Vec2> px1, px2;            // their texel coordinates (+0.5 centres)
   std::vector<double> sweep;             // correlation per coarse eta (-1: none)
   int plausible_etas = 0;                // coarse etas whose decomposition lies within gbr_bounds
+  double base_share = -1.0;              // diffuse_base: share of view 1's confident RM energy (luminance) in its base (-1: off)
   double mix_weight = -1.0;              // normal_transfer_mix: the fitted w at the answer (-1: not mixed)
   double objective = -1.0;               // the refinement's objective at its answer (RM + pixel score; -1: not refined)
   bool refined = false;                  // RefineRmAlignment replaced the sweep's answer with:
@@ -90,6 +103,20 @@ struct RmAlignResult {
 // Shared by the eta sweep and the RM training sampler's ground truth.
 std::optional<Vec3> TransferReflectionNormal(const Vec3& n1_distorted, const Gbr& g1, const Mat3& R21,
                                              const Gbr& g2);
+
+// The diffuse bases of two RMs (reflection layout, one size) whose distorted normals are related
+// by the normal transfer n1' ~ G21 n2' (step 1's combined transform: the same for every eta).
+// For each view, the per-channel minimum of its own value and the other view's value at the
+// transferred normal (where both are observed; its own value elsewhere) is fitted with a
+// polynomial of degree options.diffuse_base_order in the distorted normal, repeatedly clamping
+// the data to the fit (options.diffuse_base_iterations rounds: a lower envelope under the
+// highlights). A mirror's two RMs disagree under the normal transfer and their minimum is dark
+// where either view sees a dark part of the environment, so its base stays low; a diffuse
+// lobe agrees and is taken out. out1, out2: max(E - options.diffuse_base x base, 0), the
+// confidences unchanged. Throws std::invalid_argument on grids of another layout or size.
+// share (optional): the base's share of view 1's confident RM energy (luminance, before the factor).
+void RemoveDiffuseBase(const RmGrid& rm1, const RmGrid& rm2, const Mat3& G21, const RmAlignOptions& options,
+                       RmGrid* out1, RmGrid* out2, double* share = nullptr);
 
 // rm1, rm2 in the reflection layout, of one size (std::invalid_argument otherwise).
 RmAlignResult AlignRmsOverEta(const Step1Model& step1, const RmGrid& rm1, const RmGrid& rm2,

@@ -150,21 +150,27 @@ TEST_F(RmAlignSpheres, RadialGainRemovesARimBrighteningFixedToTheCamera) {
 // mirror spheres its fitted weight stays small and eta is found; a strong diffuse base that
 // follows the world normal (added to both maps) raises the weight, which is what the matcher's
 // material-aware choice keys on.
+// rm plus a diffuse base: a smooth function of the world normal (gain x (30, 39, 48) at its mean).
+RmGrid WithDiffuseBase(const RmGrid& rm, const Gbr& g, const Mat3& R_world_from_view, double gain = 1.0) {
+  RmGrid out = rm;
+  for (int i = 0; i < out.size(); ++i) {
+    for (int j = 0; j < out.size(); ++j) {
+      if (!out.InDisk(i, j) || out.confidence.at(j, i) <= 0.0f) continue;
+      const Vec3 w = R_world_from_view * GbrUndistort(NormalOfDisk(DiskOfPixel(i, j, out.size()), RmLayout::kReflection), g);
+      const double d = gain * 30.0 * (1.0 + 0.8 * w.x() - 0.6 * w.y() + 0.5 * w.x() * w.z());
+      for (int ch = 0; ch < 3; ++ch) out.rgb.at(j, i, ch) += static_cast<float>(d * (1.0 + 0.3 * ch));
+    }
+  }
+  return out;
+}
+
 TEST_F(RmAlignSpheres, MixWeightIsSmallForAMirrorAndLargeForADiffuseBase) {
   auto diffuse = [](const RmGrid& rm, const Gbr& g, const Mat3& R_world_from_view) {
-    RmGrid out = rm;
-    for (int i = 0; i < out.size(); ++i) {
-      for (int j = 0; j < out.size(); ++j) {
-        if (!out.InDisk(i, j) || out.confidence.at(j, i) <= 0.0f) continue;
-        const Vec3 w = R_world_from_view * GbrUndistort(NormalOfDisk(DiskOfPixel(i, j, out.size()), RmLayout::kReflection), g);
-        const double d = 30.0 * (1.0 + 0.8 * w.x() - 0.6 * w.y() + 0.5 * w.x() * w.z());
-        for (int ch = 0; ch < 3; ++ch) out.rgb.at(j, i, ch) += static_cast<float>(d * (1.0 + 0.3 * ch));
-      }
-    }
-    return out;
+    return WithDiffuseBase(rm, g, R_world_from_view);
   };
   RmAlignOptions mix;
   mix.normal_transfer_mix = true;
+  mix.diffuse_base = 0.0;  // the mix alone (the default base removal would take the lobe out first)
   const RmAlignResult mirror = AlignRmsOverEta(m, rm1, rm2, mix);
   ASSERT_TRUE(mirror.ok);
   const auto d = DecomposeG21(m.G21, m.angles.phi, mirror.eta, m.angles.theta);
@@ -180,6 +186,58 @@ TEST_F(RmAlignSpheres, MixWeightIsSmallForAMirrorAndLargeForADiffuseBase) {
   EXPECT_EQ(AlignRmsOverEta(m, rm1, rm2).mix_weight, -1.0);
 }
 
+TEST_F(RmAlignSpheres, DiffuseBaseIsRemovedFromADiffuseLobeAndLeftOnAMirror) {
+  RmAlignOptions off;
+  off.diffuse_base = 0.0;
+  const RmAlignOptions on;  // the default: the base removed where it holds >= 65% of the energy
+  ASSERT_GT(on.diffuse_base, 0.0);
+  auto eta_error = [&](const RmAlignResult& a) {
+    if (!a.ok) return 180.0;
+    const auto d = DecomposeG21(m.G21, m.angles.phi, a.eta, m.angles.theta);
+    return d ? RotationErrorDeg(d->R21, R21) : 180.0;
+  };
+  // A mirror: its two RMs disagree under the normal transfer, the base is small, the maps are
+  // scored as they are.
+  const RmAlignResult mirror_on = AlignRmsOverEta(m, rm1, rm2, on), mirror_off = AlignRmsOverEta(m, rm1, rm2, off);
+  ASSERT_TRUE(mirror_on.ok);
+  EXPECT_LT(mirror_on.base_share, on.diffuse_base_min_share);
+  EXPECT_EQ(mirror_off.base_share, -1.0);
+  EXPECT_EQ(mirror_on.eta, mirror_off.eta);
+  EXPECT_EQ(mirror_on.correlation, mirror_off.correlation);
+  // The same mirror under a strong diffuse lobe (a function of the world normal, moved by the
+  // normal transfer): the base holds most of the energy and is taken out.
+  const RmGrid d1 = WithDiffuseBase(rm1, g1, Mat3::Identity(), 3.0), d2 = WithDiffuseBase(rm2, g2, R21, 3.0);
+  const RmAlignResult lobe_on = AlignRmsOverEta(m, d1, d2, on), lobe_off = AlignRmsOverEta(m, d1, d2, off);
+  std::printf("base share: mirror %.3f, with a diffuse lobe %.3f; rotation error with the lobe: base removed %.2f deg, "
+              "kept %.2f deg (mirror alone %.2f)\n",
+              mirror_on.base_share, lobe_on.base_share, eta_error(lobe_on), eta_error(lobe_off), eta_error(mirror_off));
+  EXPECT_GT(lobe_on.base_share, on.diffuse_base_min_share);
+  EXPECT_LT(eta_error(lobe_on), 1.0);
+  EXPECT_LT(eta_error(lobe_on), eta_error(lobe_off));
+  // What is left after the removal is close to the mirror alone: within a small part of the lobe.
+  RmGrid out1, out2;
+  RemoveDiffuseBase(d1, d2, m.G21, on, &out1, &out2);
+  double diff = 0.0, lobe = 0.0;
+  int n = 0;
+  for (int i = 0; i < rm1.size(); ++i) {
+    for (int j = 0; j < rm1.size(); ++j) {
+      if (!rm1.InDisk(i, j) || rm1.confidence.at(j, i) < on.min_confidence) continue;
+      diff += std::abs(out1.rgb.at(j, i, 0) - rm1.rgb.at(j, i, 0));
+      lobe += d1.rgb.at(j, i, 0) - rm1.rgb.at(j, i, 0);
+      ++n;
+    }
+  }
+  ASSERT_GT(n, 1000);
+  std::printf("mean |removed - mirror| %.3f against a mean lobe of %.3f\n", diff / n, lobe / n);
+  EXPECT_LT(diff, 0.1 * lobe);
+  // Bad inputs.
+  EXPECT_THROW(RemoveDiffuseBase(d1, ConvertLayout(d2, RmLayout::kNormal, d2.size()), m.G21, on, &out1, &out2),
+               std::invalid_argument);
+  EXPECT_THROW(RemoveDiffuseBase(d1, ConvertLayout(d2, RmLayout::kReflection, 64), m.G21, on, &out1, &out2),
+               std::invalid_argument);
+  EXPECT_THROW(RemoveDiffuseBase(d1, d2, Mat3::Zero(), on, &out1, &out2), std::invalid_argument);
+}
+
 TEST(RmAlign, RefinementRepairsAWrongStepOneModel) {
   // Pixel + 3D rows of a synthetic pair (noise, 30% outliers) and the mirror-sphere RMs of
   // the same rotation and GBRs; step 1's (phi, theta) are 12 and 10 deg off, as on renders.
@@ -193,12 +251,17 @@ TEST(RmAlign, RefinementRepairsAWrongStepOneModel) {
   so.eta_max_deg = 40.0;
   const SyntheticSet set = GenerateSynthetic(so, 7);
   const RmGrid rm1 = SphereRm(Mat3::Identity(), set.g1), rm2 = SphereRm(set.R21.transpose(), set.g2);
+  // Mirrors, scored as they are: this environment is bright everywhere (no dark part, unlike the
+  // HDRIs), so the two views' minimum under the normal transfer stays high and the diffuse-base
+  // test (RmAlignOptions::diffuse_base_min_share) would take these mirror RMs for a diffuse pair.
+  RmAlignOptions mirror_options;
+  mirror_options.diffuse_base = 0.0;
   const EulerZXZ e = set.euler;
   const Mat3 R_wrong = EulerZXZToRotation<double>(e.phi + DegToRad(12.0), e.eta, e.theta - DegToRad(10.0));
   Step1Model m;
   m.G21 = CombinedTransform(R_wrong, set.g1, set.g2);
   ASSERT_TRUE(NormalizeG21(&m.G21, &m.angles));
-  const RmAlignResult sweep = AlignRmsOverEta(m, rm1, rm2);
+  const RmAlignResult sweep = AlignRmsOverEta(m, rm1, rm2, mirror_options);
   double sweep_error = 180.0;
   if (sweep.ok) {
     const auto d = DecomposeG21(m.G21, m.angles.phi, sweep.eta, m.angles.theta);
@@ -209,12 +272,12 @@ TEST(RmAlign, RefinementRepairsAWrongStepOneModel) {
   for (auto& c : rows.pixel_normal) { c.n1.normalize(); c.n2.normalize(); }
   RmRefineInput in;
   in.rows = &rows;
-  RmAlignOptions o;
+  RmAlignOptions o = mirror_options;
   Step1Model refined;
   const RmAlignResult r = RefineRmAlignment(m, sweep, rm1, rm2, in, o, &refined);
   ASSERT_TRUE(r.ok);
   ASSERT_TRUE(r.refined);
-  RmAlignOptions weak_prior;
+  RmAlignOptions weak_prior = mirror_options;
   weak_prior.sreg_exponent = o.refine_sreg_exponent;
   EXPECT_GT(RmAlignmentScore(rm1, rm2, set.g1, set.R21, set.g2, weak_prior), 0.9);  // the truth agrees
   EXPECT_LT(RmAlignmentScore(rm1, rm2, set.g1, R_wrong, set.g2, weak_prior), 0.9);  // a wrong rotation less
