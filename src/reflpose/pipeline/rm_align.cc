@@ -256,7 +256,6 @@ std::vector<Texel> SampleTexels(const RmGrid& rm1, const RmGrid& rm2, const RmAl
   return t1;
 }
 
-
 // The polynomial basis of the diffuse base in a unit normal: degree 2 (9 terms, the span of the
 // real spherical harmonics of order <= 2) or 3 (16).
 int BaseTerms(int order) { return order >= 3 ? 16 : (order == 2 ? 9 : 4); }
@@ -276,7 +275,6 @@ RmGrid OneDiffuseBase(const RmGrid& self, const RmGrid& other, const Mat3& T, co
   const int s = self.size(), order = o.diffuse_base_order, nb = BaseTerms(order);
   std::vector<Vec3> normals;
   std::vector<Vec3> values;
-  std::vector<std::pair<int, int>> where;
   for (int i = 0; i < s; ++i) {
     for (int j = 0; j < s; ++j) {
       if (!self.InDisk(i, j) || self.confidence.at(j, i) < o.min_confidence) continue;
@@ -365,8 +363,9 @@ void RemoveDiffuseBase(const RmGrid& rm1, const RmGrid& rm2, const Mat3& G21, co
 
 namespace {
 // The maps the scores compare: the inputs, or with options.diffuse_base > 0 (and a base share of
-// at least options.diffuse_base_min_share) the inputs less their diffuse bases under G21; *c gets the log scale of the inputs' rm1 (the base removal would
-// otherwise shrink it to the noise floor), 0 when the inputs are used as they are.
+// at least options.diffuse_base_min_share) the inputs less their diffuse bases under G21. c: the
+// log scale of the inputs' rm1 (the base removal would otherwise shrink it to the noise floor),
+// 0 when the inputs are used as they are.
 struct ScoredMaps {
   RmGrid b1, b2;
   const RmGrid* rm1;
