@@ -124,6 +124,8 @@ struct BenchMatchArgs {
   bool align_radial_gain = MatchPipelineOptions{}.rm_align.radial_gain;
   int rm_size = MatchPipelineOptions{}.rm.size;
   uint64_t ransac_seed = SolverOptions{}.step1.ransac.seed;
+  int ransac_min_iterations = SolverOptions{}.step1.ransac.min_iterations;
+  int ransac_max_iterations = SolverOptions{}.step1.ransac.max_iterations;
   bool align_normal_mix = RmAlignOptions{}.normal_transfer_mix;
   double align_auto_mix = RmAlignOptions{}.auto_mix_weight;
   double align_diffuse_base = RmAlignOptions{}.diffuse_base;
@@ -248,6 +250,8 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.solver.step1.depth_threshold_px = a.no_step1_depth ? 0.0 : a.depth_threshold;
   o.solver.step1.depth_weight = a.depth_weight;
   o.solver.step1.ransac.seed = a.ransac_seed;
+  o.solver.step1.ransac.min_iterations = a.ransac_min_iterations;
+  o.solver.step1.ransac.max_iterations = a.ransac_max_iterations;
   o.matcher.rm_align.normal_transfer_mix = a.align_normal_mix;
   o.matcher.rm_align.auto_mix_weight = a.align_auto_mix;
   o.matcher.rm_align.diffuse_base = a.align_diffuse_base;
@@ -314,6 +318,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
                           {"time_sweep_s", p.time_sweep_s}, {"time_refine_s", p.time_refine_s}, {"match_note", p.match_note}};
     if (p.verified >= 0) {
       row["step1_inliers"] = p.verified;
+      row["step1_score"] = p.step1_score;
       row["step1_inliers_correct"] = p.verified_correct;
     }
     if (p.dense_rows >= 0) {
@@ -323,6 +328,11 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     if (a.solve) {
       row["solved"] = p.solved;
       row["rotation_error_deg"] = p.solved ? nlohmann::json(p.rotation_error_deg) : nlohmann::json(nullptr);
+      if (p.solved) {
+        nlohmann::json R = nlohmann::json::array();
+        for (int r = 0; r < 3; ++r) R.push_back({p.R21(r, 0), p.R21(r, 1), p.R21(r, 2)});
+        row["R21"] = R;
+      }
       row["solver_message"] = p.solver_message;
       row["time_solve_s"] = p.time_solve_s;
     }
@@ -679,6 +689,8 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--align-diffuse-base-min-share", m->align_diffuse_base_min_share, "align matcher: remove the diffuse base only where it holds at least this share of view 1's RM energy (0 = always)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   ms->add_option("--align-diffuse-base-order", m->align_diffuse_base_order, "align matcher: polynomial degree of the diffuse base (1-3)")->check(CLI::Range(1, 3))->capture_default_str();
   ms->add_option("--align-auto-mix", m->align_auto_mix, "align matcher: --align-normal-mix only where its sweep's fitted weight is at least this (0 = off)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  ms->add_option("--ransac-min-iterations", m->ransac_min_iterations, "step 1's RANSAC: hypotheses at least, before early stopping")->capture_default_str();
+  ms->add_option("--ransac-max-iterations", m->ransac_max_iterations, "step 1's RANSAC: hypotheses at most")->capture_default_str();
   ms->add_option("--ransac-seed", m->ransac_seed, "step 1's RANSAC seed (the matcher's step 1 and the solve)")->capture_default_str();
   ms->add_flag("--align-radial-gain,!--no-align-radial-gain", m->align_radial_gain, "align matcher (absdiff score): remove a Fresnel-like gain of -n_z shared by both RMs before scoring")->capture_default_str();
   ms->add_option("--refine-sreg-exponent", m->refine_sreg_exponent, "align matcher: exponent of the s_reg prior during the refinement")->check(CLI::NonNegativeNumber)->capture_default_str();

@@ -254,10 +254,13 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     const Image gt = has_dense ? ReadExr((d / "corr12.exr").string()) : Image();
     const Mat3 R21 = ReadR21(d / "gt.json");
     std::mt19937_64 rng(o.seed * 1000003ull + i);
+    // Without GBR and noise the normals go in as read (as `reflpose match` reads them), not
+    // renormalised: the two paths then see the same bits.
+    const bool as_read = !o.distort && o.noise_deg == 0.0;
     const Gbr g1 = o.distort ? RandomGbr(rng) : Gbr{};
-    DistortNormalImage(&v1.normals, v1.mask, g1, 0.0, o.noise_deg, rng);
+    if (!as_read) DistortNormalImage(&v1.normals, v1.mask, g1, 0.0, o.noise_deg, rng);
     const Gbr g2 = o.distort ? RandomGbr(rng) : Gbr{};
-    DistortNormalImage(&v2.normals, v2.mask, g2, 0.0, o.noise_deg, rng);
+    if (!as_read) DistortNormalImage(&v2.normals, v2.mask, g2, 0.0, o.noise_deg, rng);
     const MatchResult r = MatchViews(v1, v2, matcher);
     MatchBenchPair p;
     p.name = d.filename().string();
@@ -269,6 +272,7 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     p.time_refine_s = r.time_refine_s;
     p.matches = static_cast<int>(r.corrs.pixel_normal.size());
     p.match_note = r.note;
+    if (r.step1.ok) p.step1_score = r.step1.score;
     if (has_dense) {
       p.correct = 0;
       const bool verified = r.step1.ok && r.step1.inliers.size() == r.corrs.pixel_normal.size();
@@ -394,7 +398,10 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
       p.solved = s.eta_resolved;
       p.solver_message = s.message;
       p.time_solve_s = s.time_total_s;
-      if (s.eta_resolved) p.rotation_error_deg = RotationErrorDeg(s.R21, R21);
+      if (s.eta_resolved) {
+        p.rotation_error_deg = RotationErrorDeg(s.R21, R21);
+        p.R21 = s.R21;
+      }
     }
     out.push_back(p);
     if (progress) progress(p, static_cast<int>(i + 1), static_cast<int>(dirs.size()));

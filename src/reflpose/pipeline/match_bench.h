@@ -92,6 +92,7 @@ struct MatchBenchPair {
   int rm_matches = 0;     // reflection correspondences
   int rm_correct = 0;     // within correct_rm_deg (from the GBRs applied and gt.json's R21)
   double rm_precision = 0.0;
+  double step1_score = -1.0;  // g1 of the matcher's final step-1 model (-1: step 1 did not run or failed)
   double align_score = -1.0, align_objective = -1.0;  // align matcher: RM score at the answer, refinement objective (-1: none)
   double align_base_share = -1.0;  // align matcher with --align-diffuse-base: the base's share of view 1's RM energy (-1: none)
   double align_mix_weight = -1.0;  // align matcher with the mirror / normal mix: its fitted weight at the answer (-1: none)
@@ -99,6 +100,7 @@ struct MatchBenchPair {
   double time_features_s = 0.0, time_step1_s = 0.0, time_sweep_s = 0.0, time_refine_s = 0.0;  // parts of time_s [s]
   bool solved = false;    // solve: eta resolved
   double rotation_error_deg = -1.0;  // solve: geodesic error of R21 (-1 when not solved)
+  Mat3 R21 = Mat3::Identity();       // solve: the estimated R21 (when solved)
   std::string solver_message;
   std::string match_note;  // the matcher's note (guided re-matching, RM alignment)
   double time_solve_s = 0.0;

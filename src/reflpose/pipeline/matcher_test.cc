@@ -219,16 +219,22 @@ TEST(MatchBench, PairMaterialComesFromSceneJsonElseFromGtJsonsMetallic) {
   std::filesystem::remove_all(d);
 }
 
-TEST(MatchBench, StepOneInliersAreASubsetOfTheMatchesAndCountedAgainstTheTruth) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
-                                    ("reflpose_match_bench_test_" + std::to_string(::getpid()));
-  WriteShiftedPair(dir / "000000", 6, -3);
+// The committed feature model on one thread, the sweep alone, no GBR and no noise.
+MatchBenchOptions PlainBenchOptions() {
   MatchBenchOptions o;
   o.matcher.normal_model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
   o.matcher.threads = 1;
   o.matcher.rm_align.refine = false;
   o.distort = false;
   o.noise_deg = 0.0;
+  return o;
+}
+
+TEST(MatchBench, StepOneInliersAreASubsetOfTheMatchesAndCountedAgainstTheTruth) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("reflpose_match_bench_test_" + std::to_string(::getpid()));
+  WriteShiftedPair(dir / "000000", 6, -3);
+  MatchBenchOptions o = PlainBenchOptions();
   const std::vector<MatchBenchPair> res = RunMatchBench(dir.string(), o);
   ASSERT_EQ(res.size(), 1u);
   const MatchBenchPair& p = res[0];
@@ -245,6 +251,42 @@ TEST(MatchBench, StepOneInliersAreASubsetOfTheMatchesAndCountedAgainstTheTruth) 
   o.matcher.rm_matcher = "none";
   EXPECT_EQ(RunMatchBench(dir.string(), o)[0].verified, -1);
   std::filesystem::remove_all(dir);
+}
+
+TEST(MatchBench, UndistortedNoiselessNormalsGoInAsRead) {
+  // Without GBR and noise the bench must give the matcher the normals exactly as the files hold
+  // them, as `reflpose match` does (it used to renormalise them: the two paths then differed in
+  // the last bits and could end in different optima). Normals 5% longer or shorter than unit in
+  // a checkerboard (within the validation's tolerance) make a renormalisation before the crop's
+  // bilinear resampling visible: the interpolated directions then differ.
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("reflpose_match_bench_asread_test_" + std::to_string(::getpid()));
+  WriteShiftedPair(dir / "000000", 6, -3);
+  for (const char* f : {"normal1.exr", "normal2.exr"}) {
+    Image n = ReadExr((dir / "000000" / f).string());
+    for (int y = 0; y < n.height; ++y)
+      for (int x = 0; x < n.width; ++x)
+        for (int c = 0; c < 3; ++c) n.at(x, y, c) *= (x + y) % 2 ? 1.05f : 0.95f;
+    WriteExr((dir / "000000" / f).string(), n);
+  }
+  MatchBenchOptions o = PlainBenchOptions();
+  const std::vector<MatchBenchPair> res = RunMatchBench(dir.string(), o);
+  ASSERT_EQ(res.size(), 1u);
+  ViewInput v1, v2;
+  v1.image = ReadExr((dir / "000000" / "view1.exr").string());
+  v2.image = ReadExr((dir / "000000" / "view2.exr").string());
+  v1.mask = ReadMask((dir / "000000" / "mask1.png").string());
+  v2.mask = ReadMask((dir / "000000" / "mask2.png").string());
+  v1.normals = ReadExr((dir / "000000" / "normal1.exr").string());
+  v2.normals = ReadExr((dir / "000000" / "normal2.exr").string());
+  std::filesystem::remove_all(dir);
+  MatchPipelineOptions m = o.matcher;
+  m.align_solver = o.solver;
+  const MatchResult r = MatchViews(v1, v2, m);
+  ASSERT_TRUE(r.step1.ok) << r.note;
+  EXPECT_EQ(res[0].matches, static_cast<int>(r.corrs.pixel_normal.size()));
+  EXPECT_EQ(res[0].verified, static_cast<int>(std::count(r.step1.inliers.begin(), r.step1.inliers.end(), 1)));
+  EXPECT_EQ(res[0].step1_score, r.step1.score);  // bit for bit
 }
 
 #ifdef REFLPOSE_HAVE_RENDER
