@@ -124,6 +124,7 @@ struct BenchMatchArgs {
   bool align_radial_gain = MatchPipelineOptions{}.rm_align.radial_gain;
   int rm_size = MatchPipelineOptions{}.rm.size;
   uint64_t ransac_seed = SolverOptions{}.step1.ransac.seed;
+  bool second_step1 = false;
   int ransac_min_iterations = SolverOptions{}.step1.ransac.min_iterations;
   int ransac_max_iterations = SolverOptions{}.step1.ransac.max_iterations;
   bool align_normal_mix = RmAlignOptions{}.normal_transfer_mix;
@@ -250,6 +251,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.solver.step1.depth_threshold_px = a.no_step1_depth ? 0.0 : a.depth_threshold;
   o.solver.step1.depth_weight = a.depth_weight;
   o.solver.step1.ransac.seed = a.ransac_seed;
+  o.matcher.second_step1 = a.second_step1;
   o.solver.step1.ransac.min_iterations = a.ransac_min_iterations;
   o.solver.step1.ransac.max_iterations = a.ransac_max_iterations;
   o.matcher.rm_align.normal_transfer_mix = a.align_normal_mix;
@@ -689,6 +691,7 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--align-diffuse-base-min-share", m->align_diffuse_base_min_share, "align matcher: remove the diffuse base only where it holds at least this share of view 1's RM energy (0 = always)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   ms->add_option("--align-diffuse-base-order", m->align_diffuse_base_order, "align matcher: polynomial degree of the diffuse base (1-3)")->check(CLI::Range(1, 3))->capture_default_str();
   ms->add_option("--align-auto-mix", m->align_auto_mix, "align matcher: --align-normal-mix only where its sweep's fitted weight is at least this (0 = off)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  ms->add_flag("--second-step1", m->second_step1, "align matcher: a second step-1 candidate from the rows outside the first's inliers; the answer with the larger refinement objective is kept");
   ms->add_option("--ransac-min-iterations", m->ransac_min_iterations, "step 1's RANSAC: hypotheses at least, before early stopping")->capture_default_str();
   ms->add_option("--ransac-max-iterations", m->ransac_max_iterations, "step 1's RANSAC: hypotheses at most")->capture_default_str();
   ms->add_option("--ransac-seed", m->ransac_seed, "step 1's RANSAC seed (the matcher's step 1 and the solve)")->capture_default_str();

@@ -24,7 +24,7 @@ struct MatchArgs {
   std::string model_rmap = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_rmap_gbr/model.pt";
   std::string rm_matcher = "align";
   int work_size = 128, threads = 2;
-  bool force = false, no_rmap = false, guided = false, no_refine_align = false, no_step1_depth = false;
+  bool force = false, no_rmap = false, guided = false, no_refine_align = false, no_step1_depth = false, second_step1 = false;
   bool dense_step1 = MatchPipelineOptions{}.dense_step1;
 };
 
@@ -48,6 +48,7 @@ void RunMatch(const MatchArgs& a) {
   o.rm_matcher = a.no_rmap ? "none" : a.rm_matcher;
   o.threads = a.threads;
   o.guided = a.guided;
+  o.second_step1 = a.second_step1;
   o.rm_align.refine = !a.no_refine_align;
   o.integrate_depth = !a.no_step1_depth;
   if (a.no_step1_depth) o.align_solver.step1.depth_threshold_px = 0.0;
@@ -107,6 +108,7 @@ void RegisterMatchCommand(CLI::App& app) {
   sub->add_option("--model-rmap", a->model_rmap, "RM feature extractor (--rm-matcher learned)")->capture_default_str();
   sub->add_flag("--no-rmap", a->no_rmap, "no reflection correspondences (eta stays unresolved)");
   sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model");
+  sub->add_flag("--second-step1", a->second_step1, "align matcher: a second step-1 candidate from the rows outside the first's inliers, the answer with the larger refinement objective kept (about twice the time)");
   sub->add_flag("--no-refine-align", a->no_refine_align, "RM alignment by the eta sweep alone, without refining all nine parameters (faster)");
   sub->add_flag("--no-step1-depth", a->no_step1_depth,
                 "write no depths: rows without the depth integrated from each view's normals (step 1 then uses pixels and normals alone)");

@@ -307,6 +307,40 @@ MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipe
 MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, const ViewInput& c2,
                          const Crop& crop2, RmGrid rm2_in, const MatchPipelineOptions& o) {
   if (c1.normals.empty() || c2.normals.empty()) throw std::invalid_argument("MatchCropped needs both views' normal maps");
+  if (o.second_step1 && o.rm_matcher == "align") {
+    MatchPipelineOptions oa = o;
+    oa.second_step1 = false;  // the first candidate: step1_override when given, else RANSAC
+    MatchResult a = MatchCropped(c1, crop1, rm1_in, c2, crop2, rm2_in, oa);
+    if (a.first_step1_inliers.size() != a.corrs.pixel_normal.size() || a.first_step1_inliers.empty()) return a;
+    Correspondences rest;
+    for (size_t k = 0; k < a.corrs.pixel_normal.size(); ++k)
+      if (!a.first_step1_inliers[k]) rest.pixel_normal.push_back(a.corrs.pixel_normal[k]);
+    Step1Options so = o.align_solver.step1;
+    so.threads = std::max(1, o.threads);
+    auto t0 = std::chrono::steady_clock::now();
+    const Step1Result s1b = RunStep1(UnitRows(rest), so);
+    const double tb = Since(t0);
+    a.time_step1_s += tb;
+    a.time_match_s += tb;
+    if (!s1b.ok) return a;
+    oa.step1_override = s1b.model;
+    MatchResult b = MatchCropped(c1, crop1, std::move(rm1_in), c2, crop2, std::move(rm2_in), oa);
+    const bool take_b = b.align.ok && (!a.align.ok || b.align.objective > a.align.objective);
+    MatchResult& keep = take_b ? b : a;
+    const MatchResult& other = take_b ? a : b;
+    keep.step1_candidate = take_b ? 1 : 0;
+    keep.other_candidate_objective = other.align.objective;
+    keep.time_features_s += other.time_features_s;
+    keep.time_match_s += other.time_match_s;
+    keep.time_step1_s += other.time_step1_s;
+    keep.time_sweep_s += other.time_sweep_s;
+    keep.time_refine_s += other.time_refine_s;
+    char line[160];
+    std::snprintf(line, sizeof line, "second step-1 candidate (%zu rows outside the first's inliers): objective %.3f against %.3f, %s kept; ",
+                  rest.pixel_normal.size(), b.align.objective, a.align.objective, take_b ? "second" : "first");
+    keep.note = line + keep.note;
+    return std::move(keep);
+  }
   MatchResult r;
   r.crop1 = crop1;
   r.crop2 = crop2;
@@ -377,7 +411,15 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     Step1Options step1_options = o.align_solver.step1;
     step1_options.threads = std::max(1, o.threads);
     auto t1 = std::chrono::steady_clock::now();
-    r.step1 = RunStep1(UnitRows(r.corrs), step1_options);
+    if (o.step1_override) {
+      r.step1 = Step1Result{};
+      r.step1.model = *o.step1_override;
+      r.step1.ok = RescoreStep1(UnitRows(r.corrs), r.step1.model, step1_options, &r.step1);
+      if (!r.step1.ok) r.step1.message = "the given step-1 model has too few inliers on the rows";
+    } else {
+      r.step1 = RunStep1(UnitRows(r.corrs), step1_options);
+    }
+    r.first_step1_inliers = r.step1.inliers;
     r.time_step1_s += Since(t1);
     for (int round = 0; round < o.position_rounds && r.step1.ok; ++round) {
       const double tp = o.align_solver.step1.pixel_threshold_px, tn = DegToRad(o.align_solver.step1.normal_threshold_deg);

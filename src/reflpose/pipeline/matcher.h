@@ -4,6 +4,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -89,6 +90,12 @@ struct MatchPipelineOptions {
   // dense_step1: the solver (SolverStart) starts from the dense rows instead of the matched rows.
   bool dense_rows_for_solver = false;
   std::vector<double> normal_scales = {1.0};  // test-time scale averaging of normal features
+  // A second step-1 candidate (opt-in; align matcher): step 1 again on the normal-map rows
+  // outside the first model's hard inliers (sequential RANSAC); the dense step and the RM
+  // alignment run from each model, and the answer whose refinement objective is larger is kept.
+  bool second_step1 = false;
+  // Step 1's model given instead of RANSAC (its inliers rescored on the rows); used by second_step1.
+  std::optional<Step1Model> step1_override;
   float rm_min_confidence = 0.3f;  // RM texels matched (confidence of the estimate)
   RmEstimateOptions rm;          // RM estimation (reflection layout, 128)
   int min_mask_pixels = 500;     // fewer object pixels is an error
@@ -114,6 +121,9 @@ struct MatchResult {
   std::vector<PixelNormalCorr> dense_rows;  // dense_step1: the refined model's dense rows (input px)
   Step1Model guided_gate;                 // guided: the step-1 model whose gate the final rows passed
   RmAlignResult align;                    // rm_matcher "align": the sweep's result (ok = false otherwise)
+  std::vector<char> first_step1_inliers;  // step 1's hard inliers before the dense step and the refinement
+  int step1_candidate = 0;                 // second_step1: the candidate kept (0 first, 1 second)
+  double other_candidate_objective = -1.0; // second_step1: the refinement objective of the other candidate (-1: none)
   Step1Result step1;                      // step 1 (align_solver) on the final pixel rows, reusable by
                                           // SolveFromStep1; ok = false when neither "align" nor guided
   double time_crop_s = 0, time_rm_s = 0, time_features_s = 0, time_match_s = 0;  // [s]

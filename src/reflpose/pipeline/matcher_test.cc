@@ -435,6 +435,44 @@ TEST_F(Matcher, DenseStepOneKeepsTheTrueModelAndGivesDenseRows) {
   EXPECT_LT(e_dense, 0.05);
 }
 
+TEST_F(Matcher, GivenStepOneModelIsUsedAndASecondCandidateIsScored) {
+  // step1_override replaces RANSAC: the first inliers are that model's on the rows.
+  ShiftedBlobs b;
+  MatchPipelineOptions& o = b.o;
+  const MatchResult plain = MatchViews(b.v1, b.v2, o);
+  ASSERT_TRUE(plain.step1.ok);
+  ASSERT_EQ(plain.first_step1_inliers.size(), plain.corrs.pixel_normal.size());
+  Step1Model m = plain.step1.model;
+  m.offset += 5.0;  // a wrong model, 5 px off along the pixel constraint: about half the rows stay inliers
+  o.step1_override = m;
+  const MatchResult given = MatchViews(b.v1, b.v2, o);
+  ASSERT_EQ(given.corrs.pixel_normal.size(), plain.corrs.pixel_normal.size());
+  Correspondences rows = given.corrs;
+  for (PixelNormalCorr& c : rows.pixel_normal) {
+    c.n1.normalize();
+    c.n2.normalize();
+  }
+  const Step1Options& so = o.align_solver.step1;
+  std::vector<char> expected;
+  ScoreStep1(rows, m, so.pixel_threshold_px, DegToRad(so.normal_threshold_deg), &expected, so.depth_threshold_px);
+  EXPECT_EQ(given.first_step1_inliers, expected);
+  EXPECT_NE(given.first_step1_inliers, plain.first_step1_inliers);
+  // second_step1 from that wrong first model: step 1 again on the rows outside its inliers finds
+  // a second model and runs the whole alignment from it. R21 = I aligns no RM (no eta decomposes
+  // the identity), so neither answer has an objective and the first is kept, said in the note.
+  o.second_step1 = true;
+  const MatchResult two = MatchViews(b.v1, b.v2, o);
+  std::printf("[second step 1] %s\n", two.note.c_str());
+  ASSERT_NE(two.note.find("second step-1 candidate"), std::string::npos) << two.note;
+  EXPECT_NE(two.note.find("first kept"), std::string::npos) << two.note;
+  EXPECT_EQ(two.step1_candidate, 0);
+  EXPECT_EQ(two.first_step1_inliers, expected);
+  // Without the given model the first candidate takes every row: no rows are left for a second.
+  o.step1_override.reset();
+  const MatchResult all = MatchViews(b.v1, b.v2, o);
+  EXPECT_EQ(all.note.find("second step-1 candidate"), std::string::npos) << all.note;
+}
+
 TEST_F(Matcher, BadInputs) {
   const ViewInput good = Sphere(100, 100, 50, 50, 40);
   MatchPipelineOptions o;
