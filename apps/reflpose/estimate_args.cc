@@ -29,6 +29,8 @@ void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a) {
   sub->add_flag("--dense-step1,!--no-dense-step1", a->dense_step1,
                 "refine step 1's model densely on both views' integrated depth and normal maps (docs/matching.md, \"Dense step 1\")")
       ->capture_default_str();
+  sub->add_flag("--second-step1", a->second_step1,
+                "a second step-1 candidate from the rows outside the first's inliers, the answer with the larger RM refinement objective kept (off by default: about twice the matching time; docs/matching.md)");
   sub->add_flag("--no-refine-align", a->no_refine_align,
                 "RM alignment by the eta sweep alone, without refining all nine parameters (faster; docs/matching.md, \"Refined alignment\")");
 }
@@ -38,6 +40,7 @@ EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
   o.single_view.model = a.model_sfs;
   o.matcher.normal_model = a.model_normal;
   o.matcher.guided = a.guided;
+  o.matcher.second_step1 = a.second_step1;
   o.matcher.rm_align.refine = !a.no_refine_align;
   o.matcher.dense_step1 = a.dense_step1;
   if (a.step1_depth) {  // the matcher's defaults (MatchPipelineOptions, Step1Options, RmAlignOptions)

@@ -17,13 +17,13 @@ struct EstimateCliArgs {
   int rounds = 3, threads = 2;
   double normal_threshold = 20.0, reflection_threshold = 10.0;
   uint64_t seed = 1;
-  bool guided = false, no_refine_align = false, step1_depth = false;
+  bool guided = false, no_refine_align = false, step1_depth = false, second_step1 = false;
   bool dense_step1 = EstimateOptions{}.matcher.dense_step1;
   EstimateCliArgs();
 };
 
 // Adds --model-sfs, --model-normal, --rounds, --threads, --seed, --normal-threshold,
-// --reflection-threshold, --guided, --no-refine-align, --step1-depth and --[no-]dense-step1 to `sub`.
+// --reflection-threshold, --guided, --no-refine-align, --step1-depth, --second-step1 and --[no-]dense-step1 to `sub`.
 void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a);
 
 // EstimateOptions from the flags; throws CommandError when a model file is missing or an
