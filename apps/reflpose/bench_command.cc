@@ -16,6 +16,7 @@
 #include "reflpose/io/json_util.h"
 #include "reflpose/io/plot.h"
 #include "reflpose/pipeline/match_bench.h"
+#include "reflpose/pipeline/view_warp.h"
 #include "reflpose/pipeline/solver_study.h"
 
 #ifndef REFLPOSE_SOURCE_DIR
@@ -125,6 +126,11 @@ struct BenchMatchArgs {
   int rm_size = MatchPipelineOptions{}.rm.size;
   uint64_t ransac_seed = SolverOptions{}.step1.ransac.seed;
   bool second_step1 = false;
+  bool oracle_warp = false;
+  std::vector<double> warp_tilts;
+  int warp_axes = 12;
+  int warp_step1_rounds = 0;
+  bool warp_only_if_more = false;
   int ransac_min_iterations = SolverOptions{}.step1.ransac.min_iterations;
   int ransac_max_iterations = SolverOptions{}.step1.ransac.max_iterations;
   bool align_normal_mix = RmAlignOptions{}.normal_transfer_mix;
@@ -252,6 +258,10 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.solver.step1.depth_weight = a.depth_weight;
   o.solver.step1.ransac.seed = a.ransac_seed;
   o.matcher.second_step1 = a.second_step1;
+  o.oracle_warp = a.oracle_warp;
+  o.matcher.warp2_step1_rounds = a.warp_step1_rounds;
+  o.matcher.warp2_accept_any = !a.warp_only_if_more;
+  if (!a.warp_tilts.empty()) o.matcher.warp2 = TiltWarpCandidates(a.warp_tilts, a.warp_axes);
   o.solver.step1.ransac.min_iterations = a.ransac_min_iterations;
   o.solver.step1.ransac.max_iterations = a.ransac_max_iterations;
   o.matcher.rm_align.normal_transfer_mix = a.align_normal_mix;
@@ -321,6 +331,10 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     if (p.verified >= 0) {
       row["step1_inliers"] = p.verified;
       row["step1_score"] = p.step1_score;
+      if (!p.warp2_inliers.empty()) {
+        row["warp2_chosen"] = p.warp2_chosen;
+        row["warp2_inliers"] = p.warp2_inliers;
+      }
       row["step1_inliers_correct"] = p.verified_correct;
     }
     if (p.dense_rows >= 0) {
@@ -691,6 +705,11 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--align-diffuse-base-min-share", m->align_diffuse_base_min_share, "align matcher: remove the diffuse base only where it holds at least this share of view 1's RM energy (0 = always)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   ms->add_option("--align-diffuse-base-order", m->align_diffuse_base_order, "align matcher: polynomial degree of the diffuse base (1-3)")->check(CLI::Range(1, 3))->capture_default_str();
   ms->add_option("--align-auto-mix", m->align_auto_mix, "align matcher: --align-normal-mix only where its sweep's fitted weight is at least this (0 = off)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  ms->add_flag("--oracle-warp", m->oracle_warp, "diagnosis: view 2's surface warped by the true point map G1 R21 G2^-1 before its features are extracted (no unwarped candidate)");
+  ms->add_option("--warp-tilts", m->warp_tilts, "warped matching: view 2's surface rotated by these tilts [deg] about --warp-axes image-plane axes; the candidate (or the unwarped rows) with the most step-1 inliers is kept")->delimiter(',');
+  ms->add_option("--warp-rounds", m->warp_step1_rounds, "warped matching from step 1's model: view 2's surface warped by G21^-T, its features re-extracted, re-matched, step 1 again, this many rounds (0 = off; docs/matching.md \"Warped matching\")")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ms->add_flag("--warp-only-if-more", m->warp_only_if_more, "--warp-rounds: keep a round only when it gives more step-1 inliers (else the rounds stop)");
+  ms->add_option("--warp-axes", m->warp_axes, "warped matching: axis directions per tilt (evenly over 360 deg)")->check(CLI::PositiveNumber)->capture_default_str();
   ms->add_flag("--second-step1", m->second_step1, "align matcher: a second step-1 candidate from the rows outside the first's inliers; the answer with the larger refinement objective is kept");
   ms->add_option("--ransac-min-iterations", m->ransac_min_iterations, "step 1's RANSAC: hypotheses at least, before early stopping")->capture_default_str();
   ms->add_option("--ransac-max-iterations", m->ransac_max_iterations, "step 1's RANSAC: hypotheses at most")->capture_default_str();

@@ -31,6 +31,7 @@ void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a) {
       ->capture_default_str();
   sub->add_flag("--second-step1", a->second_step1,
                 "a second step-1 candidate from the rows outside the first's inliers, the answer with the larger RM refinement objective kept (off by default: about twice the matching time; docs/matching.md)");
+  sub->add_option("--warp-rounds", a->warp_rounds, "warped matching: view 2's surface warped by step 1's model, its features re-extracted and re-matched, step 1 again, this many rounds per matching (0 = off; docs/matching.md \"Warped matching\")")->check(CLI::NonNegativeNumber)->capture_default_str();
   sub->add_flag("--no-refine-align", a->no_refine_align,
                 "RM alignment by the eta sweep alone, without refining all nine parameters (faster; docs/matching.md, \"Refined alignment\")");
 }
@@ -41,6 +42,7 @@ EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
   o.matcher.normal_model = a.model_normal;
   o.matcher.guided = a.guided;
   o.matcher.second_step1 = a.second_step1;
+  o.matcher.warp2_step1_rounds = a.warp_rounds;
   o.matcher.rm_align.refine = !a.no_refine_align;
   o.matcher.dense_step1 = a.dense_step1;
   if (a.step1_depth) {  // the matcher's defaults (MatchPipelineOptions, Step1Options, RmAlignOptions)

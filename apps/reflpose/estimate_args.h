@@ -18,6 +18,7 @@ struct EstimateCliArgs {
   double normal_threshold = 20.0, reflection_threshold = 10.0;
   uint64_t seed = 1;
   bool guided = false, no_refine_align = false, step1_depth = false, second_step1 = false;
+  int warp_rounds = 0;
   bool dense_step1 = EstimateOptions{}.matcher.dense_step1;
   EstimateCliArgs();
 };

@@ -23,7 +23,7 @@ struct MatchArgs {
   std::string model_normal = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
   std::string model_rmap = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_rmap_gbr/model.pt";
   std::string rm_matcher = "align";
-  int work_size = 128, threads = 2;
+  int work_size = 128, threads = 2, warp_rounds = 0;
   bool force = false, no_rmap = false, guided = false, no_refine_align = false, no_step1_depth = false, second_step1 = false;
   bool dense_step1 = MatchPipelineOptions{}.dense_step1;
 };
@@ -49,6 +49,7 @@ void RunMatch(const MatchArgs& a) {
   o.threads = a.threads;
   o.guided = a.guided;
   o.second_step1 = a.second_step1;
+  o.warp2_step1_rounds = a.warp_rounds;
   o.rm_align.refine = !a.no_refine_align;
   o.integrate_depth = !a.no_step1_depth;
   if (a.no_step1_depth) o.align_solver.step1.depth_threshold_px = 0.0;
@@ -108,6 +109,7 @@ void RegisterMatchCommand(CLI::App& app) {
   sub->add_option("--model-rmap", a->model_rmap, "RM feature extractor (--rm-matcher learned)")->capture_default_str();
   sub->add_flag("--no-rmap", a->no_rmap, "no reflection correspondences (eta stays unresolved)");
   sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model");
+  sub->add_option("--warp-rounds", a->warp_rounds, "warped matching: view 2's surface warped by step 1's model, its features re-extracted and re-matched, step 1 again, this many rounds (0 = off; about 0.3 s per round; docs/matching.md \"Warped matching\")")->check(CLI::NonNegativeNumber)->capture_default_str();
   sub->add_flag("--second-step1", a->second_step1, "align matcher: a second step-1 candidate from the rows outside the first's inliers, the answer with the larger refinement objective kept (about twice the time)");
   sub->add_flag("--no-refine-align", a->no_refine_align, "RM alignment by the eta sweep alone, without refining all nine parameters (faster)");
   sub->add_flag("--no-step1-depth", a->no_step1_depth,

@@ -173,6 +173,7 @@ void RegisterTrainCommand(CLI::App& app) {
   sub->add_option("--lr", a->o.learning_rate, "Adam learning rate")->capture_default_str();
   sub->add_option("--local-negatives", a->o.local_negative_weight, "weight of the localisation term: the other view's features within --local-radius px of each true position as negatives (0 = off)")->check(CLI::NonNegativeNumber)->capture_default_str();
   sub->add_option("--local-radius", a->o.local_negative_radius, "radius of the localisation term's offsets [px]")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--negative-exclusion", a->o.negative_exclusion_px, "leave InfoNCE negatives within this many px of the query's true position (either view) out of its softmax (0 = plain InfoNCE)")->check(CLI::NonNegativeNumber)->capture_default_str();
   sub->add_option("--threads", a->o.threads, "torch threads")->capture_default_str();
   sub->add_option("--seed", a->o.seed, "seed")->capture_default_str();
   sub->add_option("--val-every", a->o.val_every, "validation interval [steps]")->capture_default_str();

@@ -15,4 +15,10 @@ torch::Tensor SampleFeatureMap(const torch::Tensor& f, const torch::Tensor& uv);
 torch::Tensor LocalNegativeLoss(const torch::Tensor& q, const torch::Tensor& f, const torch::Tensor& uv, int radius,
                                 double temperature);
 
+// Symmetric InfoNCE of N correspondences (features f1, f2: N x D at positions uv1, uv2: N x 2):
+// row i's positive is column i; columns j != i whose uv1 or uv2 lies within exclusion_px of
+// row i's are left out of the softmax (exclusion_px <= 0: the plain InfoNCE).
+torch::Tensor InfoNceLoss(const torch::Tensor& f1, const torch::Tensor& f2, const torch::Tensor& uv1,
+                          const torch::Tensor& uv2, double temperature, double exclusion_px);
+
 }  // namespace reflpose

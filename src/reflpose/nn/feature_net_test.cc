@@ -146,5 +146,20 @@ TEST(FeatureTraining, RunsCheckpointsAndResumes) {
   std::filesystem::remove_all(dir);
 }
 
+
+TEST(FeatureTraining, InfoNceExclusionDropsOnlyNearbyNegatives) {
+  // Four correspondences with identical features (every logit equal): the plain loss is log(4).
+  const torch::Tensor f = torch::ones({4, 3}) / std::sqrt(3.0f);
+  // Rows 0 and 1 are 1 px apart in view 1 only, rows 2 and 3 are 1 px apart in view 2 only;
+  // the two groups are 20 px apart in both views.
+  const torch::Tensor uv1 = torch::tensor({5.5f, 5.5f, 6.5f, 5.5f, 30.5f, 5.5f, 50.5f, 5.5f}).view({4, 2});
+  const torch::Tensor uv2 = torch::tensor({5.5f, 9.5f, 25.5f, 9.5f, 40.5f, 9.5f, 41.5f, 9.5f}).view({4, 2});
+  EXPECT_NEAR(InfoNceLoss(f, f, uv1, uv2, 0.1, 0.0).item<double>(), std::log(4.0), 1e-5);
+  // Exclusion 2 px: every row loses exactly one negative (its close neighbour, in either view).
+  EXPECT_NEAR(InfoNceLoss(f, f, uv1, uv2, 0.1, 2.0).item<double>(), std::log(3.0), 1e-5);
+  // Exclusion beyond every distance: only the positive is left, loss 0.
+  EXPECT_NEAR(InfoNceLoss(f, f, uv1, uv2, 0.1, 1000.0).item<double>(), 0.0, 1e-5);
+}
+
 }  // namespace
 }  // namespace reflpose

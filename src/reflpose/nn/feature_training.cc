@@ -248,6 +248,7 @@ std::string FeatureTrainOptions::Check() const {
   if (!(learning_rate > 0) || !(temperature > 0)) return "learning_rate and temperature must be > 0";
   if (!(local_negative_weight >= 0.0)) return "local_negative_weight must be >= 0";
   if (local_negative_radius < 1) return "local_negative_radius must be >= 1";
+  if (!(negative_exclusion_px >= 0.0)) return "negative_exclusion_px must be >= 0";
   if (!(scale_min > 0 && scale_min <= scale_max)) return "need 0 < scale_min <= scale_max";
   if (threads < 1) return "threads must be >= 1";
   return "";
@@ -304,7 +305,7 @@ FeatureTrainReport TrainLoop(int in_channels, const std::function<Sample(std::mt
     const int64_t b = static_cast<int64_t>(batch.size());
     for (int64_t i = 0; i < b; ++i) {
       const torch::Tensor q1 = SampleFeatures(f[i], batch[i].uv1), q2 = SampleFeatures(f[b + i], batch[i].uv2);
-      loss = loss + InfoNce(q1, q2, o.temperature);
+      loss = loss + InfoNceLoss(q1, q2, batch[i].uv1, batch[i].uv2, o.temperature, o.negative_exclusion_px);
       if (o.local_negative_weight > 0.0) {
         loss = loss + o.local_negative_weight * 0.5 *
                           (LocalNegativeLoss(q1, f[b + i], batch[i].uv2, o.local_negative_radius, o.temperature) +
@@ -408,6 +409,18 @@ double FeaturePrecisionFromSampler(const std::string& model_path, size_t count, 
 }
 
 torch::Tensor SampleFeatureMap(const torch::Tensor& f, const torch::Tensor& uv) { return SampleFeatures(f, uv); }
+
+torch::Tensor InfoNceLoss(const torch::Tensor& f1, const torch::Tensor& f2, const torch::Tensor& uv1,
+                          const torch::Tensor& uv2, double temperature, double exclusion_px) {
+  if (!(exclusion_px > 0.0)) return InfoNce(f1, f2, temperature);
+  torch::Tensor logits = torch::matmul(f1, f2.t()) / temperature;
+  const int64_t n = f1.size(0);
+  const torch::Tensor near = (torch::cdist(uv1, uv1) < exclusion_px) | (torch::cdist(uv2, uv2) < exclusion_px);
+  const torch::Tensor drop = near & ~torch::eye(n, torch::kBool);  // symmetric: one mask serves both directions
+  logits = logits.masked_fill(drop, -1e9);
+  const torch::Tensor target = torch::arange(n, torch::kLong);
+  return 0.5 * (F::cross_entropy(logits, target) + F::cross_entropy(logits.t(), target));
+}
 
 torch::Tensor LocalNegativeLoss(const torch::Tensor& q, const torch::Tensor& f, const torch::Tensor& uv, int radius,
                                 double temperature) {

@@ -48,6 +48,11 @@ struct FeatureTrainOptions {
   // on the object: it never asks for a peak at the right pixel (docs/matching.md). 0 = off.
   double local_negative_weight = 0.0;
   int local_negative_radius = 2;     // [px]
+  // InfoNCE negatives whose position lies within this distance [px] of the query's true
+  // position (in either view) are left out of its softmax: with many correspondences per pair
+  // the plain loss pushes apart neighbours a pixel away, finer than the 3 px the matcher is
+  // judged by. 0 = every other correspondence is a negative (the plain InfoNCE).
+  double negative_exclusion_px = 0.0;
   bool gbr_augmentation = true;      // distort each view's normals by a random GBR
   double gbr_sigma = 0.5;            // mu, nu ~ gbr_sigma N(0, 1)
   double log_lambda_sigma = 0.5;     // lambda = exp(log_lambda_sigma N(0, 1))

@@ -261,7 +261,12 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     if (!as_read) DistortNormalImage(&v1.normals, v1.mask, g1, 0.0, o.noise_deg, rng);
     const Gbr g2 = o.distort ? RandomGbr(rng) : Gbr{};
     if (!as_read) DistortNormalImage(&v2.normals, v2.mask, g2, 0.0, o.noise_deg, rng);
-    const MatchResult r = MatchViews(v1, v2, matcher);
+    MatchPipelineOptions mo_pair = matcher;
+    if (o.oracle_warp) {
+      mo_pair.warp2 = {GbrMatrix(g1) * R21 * GbrMatrix(g2).inverse()};
+      mo_pair.warp2_with_identity = false;
+    }
+    const MatchResult r = MatchViews(v1, v2, mo_pair);
     MatchBenchPair p;
     p.name = d.filename().string();
     p.material = ReadPairMaterial(d);
@@ -273,6 +278,8 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     p.matches = static_cast<int>(r.corrs.pixel_normal.size());
     p.match_note = r.note;
     if (r.step1.ok) p.step1_score = r.step1.score;
+    p.warp2_chosen = r.warp2_chosen;
+    p.warp2_inliers = r.warp2_inliers;
     if (has_dense) {
       p.correct = 0;
       const bool verified = r.step1.ok && r.step1.inliers.size() == r.corrs.pixel_normal.size();

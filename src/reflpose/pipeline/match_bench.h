@@ -25,6 +25,9 @@ struct MatchBenchOptions {
   bool diagnose = false;         // fill MatchBenchPair::diag (align matcher: step 1 and the sweep against the truth)
   uint64_t seed = 1;             // distortion seed (per pair: derived)
   int max_pairs = 0;             // 0 = all
+  // An oracle for the warped matching: view 2 warped by the true point map G1 R21 G2^-1 alone
+  // (matcher.warp2 replaced per pair, no unwarped candidate). For diagnosis only.
+  bool oracle_warp = false;
 };
 
 // Where the RM alignment goes wrong (`bench match --diagnose`, align matcher): step 1's
@@ -92,6 +95,8 @@ struct MatchBenchPair {
   int rm_matches = 0;     // reflection correspondences
   int rm_correct = 0;     // within correct_rm_deg (from the GBRs applied and gt.json's R21)
   double rm_precision = 0.0;
+  int warp2_chosen = -1;      // MatchResult::warp2_chosen
+  std::vector<int> warp2_inliers;  // MatchResult::warp2_inliers
   double step1_score = -1.0;  // g1 of the matcher's final step-1 model (-1: step 1 did not run or failed)
   double align_score = -1.0, align_objective = -1.0;  // align matcher: RM score at the answer, refinement objective (-1: none)
   double align_base_share = -1.0;  // align matcher with --align-diffuse-base: the base's share of view 1's RM energy (-1: none)

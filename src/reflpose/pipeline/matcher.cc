@@ -1,5 +1,7 @@
 #include "reflpose/pipeline/matcher.h"
+#include "reflpose/pipeline/view_warp.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -364,7 +366,7 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   // Depth of each crop's normals integrated on its own (input px: x side / size), for step 1.
   Image D1, D2;
   const bool dense = o.dense_step1 && (o.guided || o.rm_matcher == "align");
-  if (o.integrate_depth || dense) {
+  if (o.integrate_depth || dense || !o.warp2.empty() || o.warp2_step1_rounds > 0) {
     // The two crops at once (each a sparse solve of its own).
     std::exception_ptr e1, e2;  // an exception must not leave an OpenMP section
 #pragma omp parallel sections num_threads(2)
@@ -377,12 +379,12 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     if (e1) std::rethrow_exception(e1);
     if (e2) std::rethrow_exception(e2);
   }
-  auto rows_of = [&](const std::vector<DenseMatch>& m, MatchResult* out) {
+  auto rows_of_p = [&](const std::vector<DenseMatch>& m, const FeatureMatrix& P2s, MatchResult* out) {
     out->corrs.pixel_normal.clear();
     out->px1.clear();
     out->px2.clear();
     for (const DenseMatch& d : m) {
-      const Vec2 a(P1(d.i, 0), P1(d.i, 1)), b(P2(d.j, 0), P2(d.j, 1));
+      const Vec2 a(P1(d.i, 0), P1(d.i, 1)), b(P2s(d.j, 0), P2s(d.j, 1));
       PixelNormalCorr c;
       c.uv1 = out->crop1.ToInput(a);
       c.uv2 = out->crop2.ToInput(b);
@@ -399,9 +401,108 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
       out->px2.push_back(b);
     }
   };
+  auto rows_of = [&](const std::vector<DenseMatch>& m, MatchResult* out) { rows_of_p(m, P2, out); };
   rows_of(MatchDense(F1, P1, F2, P2, o.normal_match), &r);
-  r.unguided_rows = static_cast<int>(r.corrs.pixel_normal.size());
   r.time_match_s = Since(t);
+  // Warped matching: view 2's surface moved by a point map, its features extracted again and
+  // matched; the rows keep view 2's own pixels (the warped pixels' source positions).
+  std::optional<Step1Result> warp_step1;
+  std::string warp_note;
+  Step1Options warp_so = o.align_solver.step1;
+  warp_so.threads = std::max(1, o.threads);
+  auto count_inliers = [](const Step1Result& s1) {
+    return s1.ok ? static_cast<int>(std::count(s1.inliers.begin(), s1.inliers.end(), 1)) : 0;
+  };
+  auto try_warp = [&](const Mat3& A, MatchResult* rows, Step1Result* s1) {
+    auto tk = std::chrono::steady_clock::now();
+    const WarpedView w = WarpViewLinear(c2.normals, c2.mask, D2, A, o.work_size, o.margin);
+    FeatureMatrix Pw;
+    const FeatureMatrix Fw = extractor->Extract(w.normals, w.mask, &Pw);
+    r.time_features_s += Since(tk);
+    tk = std::chrono::steady_clock::now();
+    FeatureMatrix Ps = Pw;  // the source position of every warped pixel
+    for (Eigen::Index j = 0; j < Pw.rows(); ++j) {
+      const int x = std::clamp(static_cast<int>(std::floor(Pw(j, 0))), 0, w.source.width - 1);
+      const int y = std::clamp(static_cast<int>(std::floor(Pw(j, 1))), 0, w.source.height - 1);
+      Ps(j, 0) = w.source.at(x, y, 0);
+      Ps(j, 1) = w.source.at(x, y, 1);
+    }
+    rows->crop1 = r.crop1;
+    rows->crop2 = r.crop2;
+    rows_of_p(MatchDense(F1, P1, Fw, Pw, o.normal_match), Ps, rows);
+    const auto t1 = std::chrono::steady_clock::now();
+    *s1 = RunStep1(UnitRows(rows->corrs), warp_so);
+    r.time_step1_s += Since(t1);
+    r.time_match_s += Since(tk);
+  };
+  auto take_rows = [&](MatchResult&& rows, Step1Result&& s1) {
+    r.corrs.pixel_normal = std::move(rows.corrs.pixel_normal);
+    r.px1 = std::move(rows.px1);
+    r.px2 = std::move(rows.px2);
+    warp_step1 = std::move(s1);
+  };
+  if (!o.warp2.empty()) {  // fixed candidates: the most step-1 inliers win
+    std::vector<MatchResult> cand(o.warp2.size());
+    std::vector<Step1Result> cand_s1(o.warp2.size());
+    for (size_t k = 0; k < o.warp2.size(); ++k) {
+      try_warp(o.warp2[k], &cand[k], &cand_s1[k]);
+      r.warp2_inliers.push_back(count_inliers(cand_s1[k]));
+    }
+    int best = -1, best_n = -1;
+    std::optional<Step1Result> id_s1;
+    if (o.warp2_with_identity) {
+      const auto tk = std::chrono::steady_clock::now();
+      id_s1 = RunStep1(UnitRows(r.corrs), warp_so);
+      r.time_step1_s += Since(tk);
+      r.time_match_s += Since(tk);
+      best_n = count_inliers(*id_s1);
+      r.warp2_inliers.push_back(best_n);
+    }
+    for (size_t k = 0; k < cand.size(); ++k)
+      if (r.warp2_inliers[k] > best_n) best = static_cast<int>(k), best_n = r.warp2_inliers[k];
+    if (best >= 0 || !o.warp2_with_identity) {
+      best = std::max(best, 0);
+      take_rows(std::move(cand[best]), std::move(cand_s1[best]));
+    } else {
+      warp_step1 = std::move(id_s1);
+    }
+    r.warp2_chosen = best;
+  }
+  if (o.warp2_step1_rounds > 0 && !o.step1_override) {  // warps from step 1's own model
+    if (!warp_step1) {
+      const auto tk = std::chrono::steady_clock::now();
+      warp_step1 = RunStep1(UnitRows(r.corrs), warp_so);
+      r.time_step1_s += Since(tk);
+      r.time_match_s += Since(tk);
+    }
+    const size_t first = r.warp2_inliers.size();
+    r.warp2_inliers.push_back(count_inliers(*warp_step1));
+    // A model whose G21 is near singular can neither be inverted for the warp nor be passed on.
+    auto well_conditioned = [](const Step1Result& s1) {
+      if (!s1.ok) return false;
+      const Eigen::JacobiSVD<Mat3> svd(s1.model.G21);
+      const Vec3 sv = svd.singularValues();
+      return std::isfinite(sv(0)) && sv(0) > 0.0 && sv(2) > 1e-3 * sv(0);
+    };
+    for (int round = 0; round < o.warp2_step1_rounds && well_conditioned(*warp_step1); ++round) {
+      Mat3 A = warp_step1->model.G21.inverse().transpose();  // points move by G21^-T (normals by G21)
+      if (A.determinant() < 0) A = -A;
+      MatchResult rows;
+      Step1Result s1;
+      try_warp(A, &rows, &s1);
+      const int n = count_inliers(s1);
+      r.warp2_inliers.push_back(n);
+      if (!well_conditioned(s1)) break;
+      if (!(o.warp2_accept_any ? s1.ok : n > count_inliers(*warp_step1))) break;
+      take_rows(std::move(rows), std::move(s1));
+      r.warp2_chosen = round;
+    }
+    char line[160];
+    std::snprintf(line, sizeof line, "warped matching: %d of %d rounds kept, step-1 inliers %d -> %d", r.warp2_chosen + 1,
+                  o.warp2_step1_rounds, r.warp2_inliers[first], count_inliers(*warp_step1));
+    warp_note = line;
+  }
+  r.unguided_rows = static_cast<int>(r.corrs.pixel_normal.size());
   std::string guided_note;
   if (o.guided || o.rm_matcher == "align") {
     t = std::chrono::steady_clock::now();
@@ -416,6 +517,8 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
       r.step1.model = *o.step1_override;
       r.step1.ok = RescoreStep1(UnitRows(r.corrs), r.step1.model, step1_options, &r.step1);
       if (!r.step1.ok) r.step1.message = "the given step-1 model has too few inliers on the rows";
+    } else if (warp_step1) {
+      r.step1 = std::move(*warp_step1);
     } else {
       r.step1 = RunStep1(UnitRows(r.corrs), step1_options);
     }
@@ -486,9 +589,11 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     }
     r.time_match_s += Since(t);
   }
-  auto add_note = [&guided_note](MatchResult* res) {
-    if (guided_note.empty()) return;
-    res->note = res->note.empty() ? guided_note : guided_note + "; " + res->note;
+  auto add_note = [&guided_note, &warp_note](MatchResult* res) {
+    for (const std::string* n : {&guided_note, &warp_note}) {
+      if (n->empty()) continue;
+      res->note = res->note.empty() ? *n : *n + "; " + res->note;
+    }
   };
   if (o.rm_matcher == "none") {
     r.note = "reflection matching off: no reflection correspondences (eta will not be resolved)";

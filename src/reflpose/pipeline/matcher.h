@@ -96,6 +96,20 @@ struct MatchPipelineOptions {
   bool second_step1 = false;
   // Step 1's model given instead of RANSAC (its inliers rescored on the rows); used by second_step1.
   std::optional<Step1Model> step1_override;
+  // Warped matching (opt-in; large tilts): view 2's crop surface (its integrated depth) moved
+  // by each of these 3 x 3 point maps (view 2 -> view 1, pipeline/view_warp.h) and re-rendered
+  // before its features are extracted; the rows keep view 2's own pixels and normals. Step 1
+  // runs on every candidate's rows (and on the unwarped rows when warp2_with_identity), and
+  // the candidate with the most step-1 inliers gives the rows. Empty = off.
+  std::vector<Mat3> warp2;
+  bool warp2_with_identity = true;
+  // Warped matching from step 1's own model (opt-in, `--warp-rounds`; docs/matching.md "Warped
+  // matching"): step 1 on the rows, then view 2's surface warped by that model's point map
+  // G21^-T, its features extracted again, re-matched and step 1 run again, this many rounds. A
+  // round's rows are kept whenever its step 1 succeeds (warp2_accept_any; false: only when they
+  // give more step-1 inliers), else the rounds stop. 0 = off.
+  int warp2_step1_rounds = 0;
+  bool warp2_accept_any = true;
   float rm_min_confidence = 0.3f;  // RM texels matched (confidence of the estimate)
   RmEstimateOptions rm;          // RM estimation (reflection layout, 128)
   int min_mask_pixels = 500;     // fewer object pixels is an error
@@ -123,6 +137,10 @@ struct MatchResult {
   RmAlignResult align;                    // rm_matcher "align": the sweep's result (ok = false otherwise)
   std::vector<char> first_step1_inliers;  // step 1's hard inliers before the dense step and the refinement
   int step1_candidate = 0;                 // second_step1: the candidate kept (0 first, 1 second)
+  int warp2_chosen = -1;                  // warp2: the candidate whose rows were kept (-1: unwarped);
+                                          // warp2_step1_rounds: the last round kept (-1: none)
+  std::vector<int> warp2_inliers;         // step-1 inliers of every warp2 candidate (unwarped last),
+                                          // then of the unwarped rows and every warp2_step1_rounds round
   double other_candidate_objective = -1.0; // second_step1: the refinement objective of the other candidate (-1: none)
   Step1Result step1;                      // step 1 (align_solver) on the final pixel rows, reusable by
                                           // SolveFromStep1; ok = false when neither "align" nor guided

@@ -473,6 +473,38 @@ TEST_F(Matcher, GivenStepOneModelIsUsedAndASecondCandidateIsScored) {
   EXPECT_EQ(all.note.find("second step-1 candidate"), std::string::npos) << all.note;
 }
 
+TEST_F(Matcher, WarpedMatchingKeepsViewTwosOwnPixels) {
+  // R21 = I, view 2 shifted: step 1's G21 is near the identity, so each round warps view 2's
+  // surface by nearly nothing (and refits it into the crop). The rows must still be view 2's
+  // own input pixels and normals, the inliers within a pixel of the true shift.
+  ShiftedBlobs b;
+  const MatchResult plain = MatchViews(b.v1, b.v2, b.o);
+  ASSERT_TRUE(plain.step1.ok);
+  b.o.warp2_step1_rounds = 2;
+  const MatchResult w = MatchViews(b.v1, b.v2, b.o);
+  ASSERT_TRUE(w.step1.ok);
+  ASSERT_EQ(w.warp2_inliers.size(), 3u);  // the unwarped rows, then each round
+  EXPECT_EQ(w.warp2_chosen, 1);           // both rounds kept (their step 1 succeeded)
+  double e = 0.0;
+  int n = 0;
+  for (size_t i = 0; i < w.corrs.pixel_normal.size(); ++i) {
+    const PixelNormalCorr& c = w.corrs.pixel_normal[i];
+    const int x = static_cast<int>(std::floor(c.uv2.x())), y = static_cast<int>(std::floor(c.uv2.y()));
+    ASSERT_TRUE(x >= 0 && y >= 0 && x < b.v2.mask.width && y < b.v2.mask.height);
+    EXPECT_GT(b.v2.mask.at(x, y), 0.5f);
+    const Vec3 n2(b.v2.normals.at(x, y, 0), b.v2.normals.at(x, y, 1), b.v2.normals.at(x, y, 2));
+    EXPECT_GT(n2.dot(c.n2.normalized()), std::cos(DegToRad(15.0)));
+    if (!w.step1.inliers[i]) continue;
+    e += (c.uv2 - c.uv1 - Vec2(kShiftX, kShiftY)).norm();
+    ++n;
+  }
+  ASSERT_GT(n, 0);
+  EXPECT_LT(e / n, 1.0);
+  const int plain_inliers = static_cast<int>(std::count(plain.step1.inliers.begin(), plain.step1.inliers.end(), 1));
+  EXPECT_GT(n, plain_inliers / 2);
+  std::printf("[warped matching] inliers %d (unwarped %d), mean |uv2 - uv1 - shift| %.3f px\n", n, plain_inliers, e / n);
+}
+
 TEST_F(Matcher, BadInputs) {
   const ViewInput good = Sphere(100, 100, 50, 50, 40);
   MatchPipelineOptions o;
