@@ -42,6 +42,14 @@ class Cli : public ::testing::Test {
     return p;
   }
   std::string P(const std::string& name) { return (dir_ / name).string(); }
+  // img.png (64 x 48, grey) and mask.png (a 44 x 40 rectangle) in the test directory.
+  void WriteImageAndMask() {
+    Image img(64, 48, 3, 0.5f), mask(64, 48, 1);
+    for (int y = 4; y < 44; ++y)
+      for (int x = 10; x < 54; ++x) mask.at(x, y) = 1.0f;
+    WritePng(P("img.png"), img);
+    WriteMask(P("mask.png"), mask);
+  }
   void ExpectOneLineError(const std::string& args, const std::string& needle) {
     const ExecResult r = Exec(args);
     EXPECT_NE(r.code, 0) << args;
@@ -137,12 +145,30 @@ TEST_F(Cli, ShapeBadInputs) {
   EXPECT_TRUE(fs::exists(P("out/keep.txt")));
 }
 
+TEST_F(Cli, MoreBadInputsGetOneLine) {
+  // Cases a bad-input audit found: each used to crash, print several lines or pass silently.
+  WriteImageAndMask();
+  {  // a truncated PNG: libpng's own message must not reach stderr
+    std::ifstream in(P("mask.png"), std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    std::ofstream(P("trunc.png"), std::ios::binary) << bytes.substr(0, std::min<size_t>(bytes.size() / 2, 60));
+  }
+  const std::string out = " --out " + P("out");
+  ExpectOneLineError("shape --silhouette --image " + P("img.png") + " --mask " + P("trunc.png") + out, "trunc.png");
+  // Parse errors are one line too (CLI11 adds a second by default), with short numeric messages.
+  ExpectOneLineError("shape --threads 0 --image " + P("img.png") + " --mask " + P("mask.png") + out, "--threads");
+  ExpectOneLineError("shape --work-size 1048576 --image " + P("img.png") + " --mask " + P("mask.png") + out, "--work-size");
+  ExpectOneLineError("estimate --threads 0 --image1 a --mask1 b --image2 c --mask2 d" + out, "--threads");
+  ExpectOneLineError("synth --out " + P("s.json") + " --pixel-noise inf", "noise levels must be finite");
+  ExpectOneLineError("synth --out " + P("s.json") + " --gt " + P("s.json"), "same file");
+  EXPECT_FALSE(fs::exists(P("s.json")));
+  ExpectOneLineError("solve --corrs " + dir_.string() + " --out " + P("pose.json"), "is a directory");
+  ExpectOneLineError("dataset --out " + P("ds") + " --count 1 --split test --assets " + P("no-such-dir"), "not an existing directory");
+  EXPECT_FALSE(fs::exists(P("ds")));
+}
+
 TEST_F(Cli, ShapeSilhouetteBaselineWritesOutputs) {
-  Image img(64, 48, 3, 0.5f), mask(64, 48, 1);
-  for (int y = 4; y < 44; ++y)
-    for (int x = 10; x < 54; ++x) mask.at(x, y) = 1.0f;
-  WritePng(P("img.png"), img);
-  WriteMask(P("mask.png"), mask);
+  WriteImageAndMask();
   const ExecResult r = Exec("shape --silhouette --image " + P("img.png") + " --mask " + P("mask.png") + " --out " + P("o"));
   EXPECT_EQ(r.code, 0) << r.out;
   for (const char* f : {"normal.exr", "normal.png", "rm_reflection.exr", "rm_normal.exr", "depth.exr", "shape.ply", "shape.json"}) {

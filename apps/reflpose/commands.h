@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -26,6 +27,21 @@ void RegisterRenderCommand(CLI::App& app);   // render_command.cc (render module
 void RegisterDatasetCommand(CLI::App& app);  // dataset_command.cc (render module)
 void RegisterShapeCommand(CLI::App& app);
 void RegisterEstimateCommand(CLI::App& app);
+
+// Numeric checks with short messages (CLI11's PositiveNumber / NonNegativeNumber print the
+// double range to 300 digits) that also refuse NaN and Inf.
+inline CLI::Validator FiniteNumberCheck(bool allow_zero) {
+  return CLI::Validator(
+      [allow_zero](std::string& s) -> std::string {
+        double v = 0.0;
+        if (!CLI::detail::lexical_cast(s, v) || !std::isfinite(v) || !(allow_zero ? v >= 0.0 : v > 0.0))
+          return std::string("must be a finite number ") + (allow_zero ? ">= 0" : "> 0") + ", got '" + s + "'";
+        return std::string();
+      },
+      allow_zero ? "NONNEGATIVE" : "POSITIVE");
+}
+inline const CLI::Validator kPositive = FiniteNumberCheck(false);
+inline const CLI::Validator kNonNegative = FiniteNumberCheck(true);
 
 // Refuses to overwrite an existing file unless force is set.
 void CheckOutputFile(const std::string& path, bool force);

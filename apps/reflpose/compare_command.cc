@@ -1,6 +1,7 @@
 // `reflpose compare --pose pose.json --gt gt.json`: rotation error of an estimate against
 // ground truth (any JSON with an "R21" 3x3 row list: pose files, gt.json of pairs/synth).
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -13,6 +14,7 @@ namespace reflpose::cli {
 namespace {
 
 Mat3 ReadR21(const std::string& path) {
+  if (std::filesystem::is_directory(path)) throw CommandError(path + ": is a directory, not a JSON file");
   std::ifstream in(path);
   if (!in) throw CommandError(path + ": cannot open the file");
   nlohmann::json j;

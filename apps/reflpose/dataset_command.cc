@@ -1,4 +1,5 @@
 // `reflpose dataset --out DIR --count N --seed S --split train|test [--res 128] [--assets DIR]`
+#include <filesystem>
 #include <cstdio>
 #include <memory>
 
@@ -15,6 +16,8 @@ struct DatasetArgs {
 };
 
 void RunDataset(DatasetArgs a) {
+  if (!a.o.assets_dir.empty() && !std::filesystem::is_directory(a.o.assets_dir))
+    throw CommandError("--assets " + a.o.assets_dir + ": not an existing directory");
   a.o.render.rm.resolution = a.rm_res;
   a.o.render.rm.brdf_samples = a.o.render.rm.env_samples = a.rm_samples;
   a.o.render.supersampling = a.supersampling;
@@ -38,14 +41,14 @@ void RegisterDatasetCommand(CLI::App& app) {
   auto a = std::make_shared<DatasetArgs>();
   CLI::App* sub = app.add_subcommand("dataset", "Render a resumable dataset of random pairs (docs/render.md)");
   sub->add_option("--out", a->o.out_dir, "output directory (pairs in DIR/NNNNNN/)")->required();
-  sub->add_option("--count", a->o.count, "number of pairs")->required()->check(CLI::NonNegativeNumber);
+  sub->add_option("--count", a->o.count, "number of pairs")->required()->check(kNonNegative);
   sub->add_option("--seed", a->o.seed, "base seed")->capture_default_str();
   sub->add_option("--split", a->o.split, "train or test (disjoint environment maps and meshes)")
       ->required()->check(CLI::IsMember({"train", "test"}));
   sub->add_option("--res", a->o.resolution, "image side [px]")->check(CLI::Range(1, 4096))->capture_default_str();
   sub->add_option("--assets", a->o.assets_dir, "assets directory with hdri/, meshes/, brdf/ (e.g. ../shared/assets)");
   sub->add_option("--rm-res", a->rm_res, "reflectance-map grid side")->check(CLI::Range(8, 4096))->capture_default_str();
-  sub->add_option("--rm-samples", a->rm_samples, "RM samples per strategy per texel")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--rm-samples", a->rm_samples, "RM samples per strategy per texel")->check(kPositive)->capture_default_str();
   sub->add_option("--supersampling", a->supersampling, "samples per pixel per axis")->check(CLI::Range(1, 16))->capture_default_str();
   sub->add_flag("--force", a->o.force, "write into a non-empty directory that is not this dataset");
   sub->add_flag("--quiet", a->quiet, "no progress line");

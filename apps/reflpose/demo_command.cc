@@ -131,8 +131,8 @@ void RegisterDemoCommand(CLI::App& app) {
   sub->add_option("--resolution", a->resolution, "image side [px]")->check(CLI::Range(64, 1024))->capture_default_str();
   sub->add_option("--mesh", a->mesh, "mesh (OBJ)")->capture_default_str();
   sub->add_option("--hdri", a->hdri, "environment map (EXR/HDR)")->capture_default_str();
-  sub->add_option("--threads", a->common.threads, "torch threads")->check(CLI::PositiveNumber)->capture_default_str();
-  sub->add_option("--rounds", a->common.rounds, "joint refinement rounds of the estimate")->check(CLI::NonNegativeNumber)->capture_default_str();
+  sub->add_option("--threads", a->common.threads, "torch threads")->check(CLI::Range(1, 256))->capture_default_str();
+  sub->add_option("--rounds", a->common.rounds, "joint refinement rounds of the estimate")->check(kNonNegative)->capture_default_str();
   sub->add_flag("--synthetic", a->synthetic, "solver-only demo on synthetic correspondences");
   sub->add_flag("--force", a->force, "write into a non-empty output directory");
   sub->callback([a]() { RunDemo(*a); });

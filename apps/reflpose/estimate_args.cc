@@ -15,14 +15,14 @@ EstimateCliArgs::EstimateCliArgs()
       model_normal(std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt") {}
 
 void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a) {
-  sub->add_option("--rounds", a->rounds, "joint refinement rounds (0 = none)")->check(CLI::NonNegativeNumber)->capture_default_str();
+  sub->add_option("--rounds", a->rounds, "joint refinement rounds (0 = none)")->check(kNonNegative)->capture_default_str();
   sub->add_option("--model-sfs", a->model_sfs, "single-view model")->capture_default_str();
   sub->add_option("--model-normal", a->model_normal, "normal-map feature extractor")->capture_default_str();
-  sub->add_option("--threads", a->threads, "torch threads")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--threads", a->threads, "torch threads")->check(CLI::Range(1, 256))->capture_default_str();
   sub->add_option("--seed", a->seed, "RANSAC seed")->capture_default_str();
-  sub->add_option("--normal-threshold", a->normal_threshold, "solver T_N: 3D inlier threshold [deg]")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--normal-threshold", a->normal_threshold, "solver T_N: 3D inlier threshold [deg]")->check(kPositive)->capture_default_str();
   sub->add_option("--reflection-threshold", a->reflection_threshold, "solver T_R: reflection inlier threshold [deg]")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(kPositive)->capture_default_str();
   sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model (off by default, docs/matching.md)");
   sub->add_flag("--step1-depth", a->step1_depth,
                 "step 1 also from the depth integrated from each view's normals, as `match` does (off by default here: docs/estimate.md, \"Depth in step 1\")");
@@ -31,7 +31,8 @@ void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a) {
       ->capture_default_str();
   sub->add_flag("--second-step1", a->second_step1,
                 "a second step-1 candidate from the rows outside the first's inliers, the answer with the larger RM refinement objective kept (off by default: about twice the matching time; docs/matching.md)");
-  sub->add_option("--warp-rounds", a->warp_rounds, "warped matching: view 2's surface warped by step 1's model, its features re-extracted and re-matched, step 1 again, this many rounds per matching (0 = off; docs/matching.md \"Warped matching\")")->check(CLI::NonNegativeNumber)->capture_default_str();
+  sub->add_option("--warp-rounds", a->warp_rounds, "warped matching: view 2's surface warped by step 1's model, its features re-extracted and re-matched, step 1 again, this many rounds per matching (0 = off; docs/matching.md \"Warped matching\")")->check(kNonNegative)->capture_default_str();
+  sub->add_flag("--warp-keep-unwarped", a->warp_keep_unwarped, "--warp-rounds: also match without the warp and keep the answer whose RM refinement objective is larger (costs both)");
   sub->add_flag("--no-refine-align", a->no_refine_align,
                 "RM alignment by the eta sweep alone, without refining all nine parameters (faster; docs/matching.md, \"Refined alignment\")");
 }
@@ -43,6 +44,7 @@ EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
   o.matcher.guided = a.guided;
   o.matcher.second_step1 = a.second_step1;
   o.matcher.warp2_step1_rounds = a.warp_rounds;
+  o.matcher.warp2_keep_unwarped = a.warp_keep_unwarped;
   o.matcher.rm_align.refine = !a.no_refine_align;
   o.matcher.dense_step1 = a.dense_step1;
   if (a.step1_depth) {  // the matcher's defaults (MatchPipelineOptions, Step1Options, RmAlignOptions)

@@ -19,6 +19,7 @@ struct EstimateCliArgs {
   uint64_t seed = 1;
   bool guided = false, no_refine_align = false, step1_depth = false, second_step1 = false;
   int warp_rounds = 0;
+  bool warp_keep_unwarped = false;
   bool dense_step1 = EstimateOptions{}.matcher.dense_step1;
   EstimateCliArgs();
 };

@@ -83,7 +83,7 @@ void RegisterEstimateCommand(CLI::App& app) {
   sub->add_flag("--no-rm", a->no_rm, "ablation: no reflection correspondences, N1 = R21 N2 ignoring the GBR");
   sub->add_option("--rm-matcher", a->rm_matcher, "reflection matches: align, sift or none")
       ->check(CLI::IsMember({"align", "sift", "none"}))->capture_default_str();
-  sub->add_option("--work-size", a->work_size, "working resolution [px]")->capture_default_str();
+  sub->add_option("--work-size", a->work_size, "working resolution [px]")->check(CLI::Range(32, 512))->capture_default_str();
   sub->add_flag("--no-depth", a->no_depth, "skip the depth-grid fits (no depth maps, shape.ply or cameras.png)");
   sub->add_flag("--force", a->force, "write into a non-empty output directory");
   sub->callback([a]() { RunEstimate(*a); });

@@ -55,8 +55,16 @@ int main(int argc, char** argv) {
   reflpose::cli::RegisterEstimateCommand(app);
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
+  } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {  // one line, like every other error
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::fprintf(stderr, "reflpose: %s (see --help)\n", e.what());
+    return e.get_exit_code();
   } catch (const reflpose::cli::CommandError& e) {
     std::fprintf(stderr, "reflpose: %s\n", e.what());
     return e.code;

@@ -26,6 +26,7 @@ struct MatchArgs {
   int work_size = 128, threads = 2, warp_rounds = 0;
   bool force = false, no_rmap = false, guided = false, no_refine_align = false, no_step1_depth = false, second_step1 = false;
   bool dense_step1 = MatchPipelineOptions{}.dense_step1;
+  bool warp_keep_unwarped = false;
 };
 
 ViewInput ReadView(const std::string& image, const std::string& mask, const std::string& normal) {
@@ -50,6 +51,7 @@ void RunMatch(const MatchArgs& a) {
   o.guided = a.guided;
   o.second_step1 = a.second_step1;
   o.warp2_step1_rounds = a.warp_rounds;
+  o.warp2_keep_unwarped = a.warp_keep_unwarped;
   o.rm_align.refine = !a.no_refine_align;
   o.integrate_depth = !a.no_step1_depth;
   if (a.no_step1_depth) o.align_solver.step1.depth_threshold_px = 0.0;
@@ -109,7 +111,8 @@ void RegisterMatchCommand(CLI::App& app) {
   sub->add_option("--model-rmap", a->model_rmap, "RM feature extractor (--rm-matcher learned)")->capture_default_str();
   sub->add_flag("--no-rmap", a->no_rmap, "no reflection correspondences (eta stays unresolved)");
   sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model");
-  sub->add_option("--warp-rounds", a->warp_rounds, "warped matching: view 2's surface warped by step 1's model, its features re-extracted and re-matched, step 1 again, this many rounds (0 = off; about 0.3 s per round; docs/matching.md \"Warped matching\")")->check(CLI::NonNegativeNumber)->capture_default_str();
+  sub->add_option("--warp-rounds", a->warp_rounds, "warped matching: view 2's surface warped by step 1's model, its features re-extracted and re-matched, step 1 again, this many rounds (0 = off; about 0.3 s per round; docs/matching.md \"Warped matching\")")->check(kNonNegative)->capture_default_str();
+  sub->add_flag("--warp-keep-unwarped", a->warp_keep_unwarped, "--warp-rounds: also match without the warp and keep the answer whose RM refinement objective is larger (costs both; docs/matching.md \"Warped matching\")");
   sub->add_flag("--second-step1", a->second_step1, "align matcher: a second step-1 candidate from the rows outside the first's inliers, the answer with the larger refinement objective kept (about twice the time)");
   sub->add_flag("--no-refine-align", a->no_refine_align, "RM alignment by the eta sweep alone, without refining all nine parameters (faster)");
   sub->add_flag("--no-step1-depth", a->no_step1_depth,
@@ -117,8 +120,8 @@ void RegisterMatchCommand(CLI::App& app) {
   sub->add_flag("--dense-step1,!--no-dense-step1", a->dense_step1,
                 "refine step 1's model densely on both views' integrated depth and normal maps before the RM alignment")
       ->capture_default_str();
-  sub->add_option("--work-size", a->work_size, "working resolution")->capture_default_str();
-  sub->add_option("--threads", a->threads, "torch threads")->capture_default_str();
+  sub->add_option("--work-size", a->work_size, "working resolution")->check(CLI::Range(32, 512))->capture_default_str();
+  sub->add_option("--threads", a->threads, "torch threads")->check(CLI::Range(1, 256))->capture_default_str();
   sub->add_flag("--force", a->force, "overwrite outputs");
   sub->callback([a]() { RunMatch(*a); });
 }

@@ -75,6 +75,7 @@ void RunRender(const RenderArgs& a) {
   ctx.assets_dir = a.assets;
   const std::string src = a.spec.empty() ? a.from_blender : a.spec;
   {
+    if (fs::is_directory(src)) throw CommandError("cannot read " + src + ": is a directory, not a JSON file");
     std::ifstream in(src);
     if (!in) throw CommandError("cannot read " + src + ": file does not exist or is unreadable");
     try {
@@ -93,6 +94,8 @@ void RunRender(const RenderArgs& a) {
     }
     if (a.assets.empty()) throw CommandError("--from-blender needs --assets DIR (where its mesh and hdri live)");
   }
+  if (!spec.is_object()) throw CommandError(src + ": the top level must be a JSON object");
+  if (spec.contains("options") && !spec["options"].is_object()) throw CommandError(src + ": \"options\" must be an object");
   json& opt = spec["options"];
   if (!opt.is_object()) opt = json::object();
   if (a.rm_res > 0) opt["rm_resolution"] = a.rm_res;
@@ -123,9 +126,9 @@ void RegisterRenderCommand(CLI::App& app) {
   sub->add_option("--compare", a->compare, "pair directory with reference view*.exr/mask*.png to compare against");
   sub->add_option("--shading", a->shading, "override options.shading: rm or occlusion")
       ->check(CLI::IsMember({"rm", "occlusion"}));
-  sub->add_option("--rm-res", a->rm_res, "override options.rm_resolution")->check(CLI::PositiveNumber);
-  sub->add_option("--rm-samples", a->rm_samples, "override RM samples per strategy")->check(CLI::PositiveNumber);
-  sub->add_option("--supersampling", a->supersampling, "override samples per pixel per axis")->check(CLI::PositiveNumber);
+  sub->add_option("--rm-res", a->rm_res, "override options.rm_resolution")->check(kPositive);
+  sub->add_option("--rm-samples", a->rm_samples, "override RM samples per strategy")->check(kPositive);
+  sub->add_option("--supersampling", a->supersampling, "override samples per pixel per axis")->check(kPositive);
   sub->add_flag("--interreflection", a->interreflection,
                 "one-bounce interreflection via secondary rays (sets options.interreflection)");
   sub->add_flag("--force", a->force, "write into a non-empty --out");

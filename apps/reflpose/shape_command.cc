@@ -138,8 +138,8 @@ void RegisterShapeCommand(CLI::App& app) {
   sub->add_option("--model", a->model, "single-view model (.pt with .json sidecar)")->capture_default_str();
   sub->add_option("--iterations", a->o.iterations, "RM / normal alternations (0 = the model's)")->capture_default_str();
   sub->add_flag("--flip-average", a->o.flip_average, "test-time averaging of the networks over the four image flips");
-  sub->add_option("--work-size", a->o.work_size, "working resolution [px]")->capture_default_str();
-  sub->add_option("--threads", a->o.threads, "torch threads")->capture_default_str();
+  sub->add_option("--work-size", a->o.work_size, "working resolution [px]")->check(CLI::Range(32, 512))->capture_default_str();
+  sub->add_option("--threads", a->o.threads, "torch threads")->check(CLI::Range(1, 256))->capture_default_str();
   sub->add_flag("--silhouette", a->silhouette, "no networks: the silhouette-inflation baseline");
   sub->add_flag("--no-integrate", a->no_integrate, "no depth-grid fit (no depth / PLY)");
   sub->add_flag("--integrated-normals", a->o.integrated_normals, "write the depth surface's normals instead of the networks'");

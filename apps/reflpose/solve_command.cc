@@ -123,12 +123,12 @@ void RegisterSolveCommand(CLI::App& app) {
   sub->add_option("--method", a->method, "full (two-step + joint refinement) or no-rm (ignore GBR, eq. 3)")
       ->check(CLI::IsMember({"full", "no-rm"}))->capture_default_str();
   sub->add_option("--seed", a->seed, "RANSAC seed")->capture_default_str();
-  sub->add_option("--iterations", a->iterations, "max step-1 RANSAC samples")->check(CLI::PositiveNumber)->capture_default_str();
-  sub->add_option("--pixel-threshold", a->t_pixel, "T_I [px]")->check(CLI::PositiveNumber)->capture_default_str();
-  sub->add_option("--normal-threshold", a->t_normal, "T_N [deg]")->check(CLI::PositiveNumber)->capture_default_str();
-  sub->add_option("--reflection-threshold", a->t_reflection, "T_R [deg]")->check(CLI::PositiveNumber)->capture_default_str();
+  sub->add_option("--iterations", a->iterations, "max step-1 RANSAC samples")->check(kPositive)->capture_default_str();
+  sub->add_option("--pixel-threshold", a->t_pixel, "T_I [px]")->check(kPositive)->capture_default_str();
+  sub->add_option("--normal-threshold", a->t_normal, "T_N [deg]")->check(kPositive)->capture_default_str();
+  sub->add_option("--reflection-threshold", a->t_reflection, "T_R [deg]")->check(kPositive)->capture_default_str();
   sub->add_option("--depth-threshold", a->t_depth, "T_D [px] of the rows' depths (\"pixel_normal_depth\"); 0 ignores them")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(kNonNegative)->capture_default_str();
   sub->add_flag("--no-joint", a->no_joint, "skip the final joint refinement (paper's plain two-step)");
   sub->add_option("--principal-point", a->principal, "cu cv [px] for the translation (default: file's, else 0 0)")->expected(2);
   sub->add_option("--pixels-per-unit", a->pixels_per_unit, "orthographic scale for t21 (default: file's, else 1 = pixels)");

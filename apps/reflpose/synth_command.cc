@@ -1,5 +1,6 @@
 // `reflpose synth --out set.corrs.json --gt gt.json --seed S ...`: one seeded synthetic
 // correspondence set with its ground truth (for trying and checking `reflpose solve`).
+#include <filesystem>
 #include <cstdio>
 #include <memory>
 
@@ -23,6 +24,8 @@ struct SynthArgs {
 void RunSynth(const SynthArgs& a) {
   CheckOutputFile(a.out, a.force);
   if (!a.gt.empty()) CheckOutputFile(a.gt, a.force);
+  if (!a.gt.empty() && std::filesystem::weakly_canonical(a.gt) == std::filesystem::weakly_canonical(a.out))
+    throw CommandError("--gt and --out name the same file");
   const std::string bad = a.o.Check();
   if (!bad.empty()) throw CommandError("invalid option: " + bad);
   const SyntheticSet s = GenerateSynthetic(a.o, a.seed);

@@ -141,8 +141,8 @@ void RegisterTrainSfs(CLI::App* train) {
                   "weight of the GBR-invariant normal loss (1 - cos after each view's best GBR fit), 0..1")
       ->capture_default_str();
   sub->add_option("--teacher-rm", a->o.teacher_rm_prob, "probability that the normal network sees the ground-truth RM")->capture_default_str();
-  sub->add_option("--work-size", a->work_size, "crop side [px] (as `reflpose shape`)")->capture_default_str();
-  sub->add_option("--threads", a->o.threads, "torch threads")->capture_default_str();
+  sub->add_option("--work-size", a->work_size, "crop side [px] (as `reflpose shape`)")->check(CLI::Range(32, 512))->capture_default_str();
+  sub->add_option("--threads", a->o.threads, "torch threads")->check(CLI::Range(1, 256))->capture_default_str();
   sub->add_option("--seed", a->o.seed, "seed")->capture_default_str();
   sub->add_option("--val-every", a->o.val_every, "validation interval [steps]")->capture_default_str();
   sub->add_option("--checkpoint-every", a->o.checkpoint_every, "checkpoint interval [steps]")->capture_default_str();
@@ -171,10 +171,10 @@ void RegisterTrainCommand(CLI::App& app) {
   sub->add_option("--batch", a->o.batch_pairs, "pairs per step")->capture_default_str();
   sub->add_option("--corrs", a->o.corrs_per_pair, "correspondences per pair")->capture_default_str();
   sub->add_option("--lr", a->o.learning_rate, "Adam learning rate")->capture_default_str();
-  sub->add_option("--local-negatives", a->o.local_negative_weight, "weight of the localisation term: the other view's features within --local-radius px of each true position as negatives (0 = off)")->check(CLI::NonNegativeNumber)->capture_default_str();
-  sub->add_option("--local-radius", a->o.local_negative_radius, "radius of the localisation term's offsets [px]")->check(CLI::PositiveNumber)->capture_default_str();
-  sub->add_option("--negative-exclusion", a->o.negative_exclusion_px, "leave InfoNCE negatives within this many px of the query's true position (either view) out of its softmax (0 = plain InfoNCE)")->check(CLI::NonNegativeNumber)->capture_default_str();
-  sub->add_option("--threads", a->o.threads, "torch threads")->capture_default_str();
+  sub->add_option("--local-negatives", a->o.local_negative_weight, "weight of the localisation term: the other view's features within --local-radius px of each true position as negatives (0 = off)")->check(kNonNegative)->capture_default_str();
+  sub->add_option("--local-radius", a->o.local_negative_radius, "radius of the localisation term's offsets [px]")->check(kPositive)->capture_default_str();
+  sub->add_option("--negative-exclusion", a->o.negative_exclusion_px, "leave InfoNCE negatives within this many px of the query's true position (either view) out of its softmax (0 = plain InfoNCE)")->check(kNonNegative)->capture_default_str();
+  sub->add_option("--threads", a->o.threads, "torch threads")->check(CLI::Range(1, 256))->capture_default_str();
   sub->add_option("--seed", a->o.seed, "seed")->capture_default_str();
   sub->add_option("--val-every", a->o.val_every, "validation interval [steps]")->capture_default_str();
   sub->add_option("--noise", a->o.normal_noise_deg, "normal noise augmentation [deg]")->capture_default_str();

@@ -1,6 +1,7 @@
 #include "reflpose/io/corrs_io.h"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -57,6 +58,7 @@ std::vector<double> Weights(const std::string& path, const json& j, const char* 
 }  // namespace
 
 CorrespondenceFile ReadCorrespondenceFile(const std::string& path) {
+  if (std::filesystem::is_directory(path)) Fail(path, "is a directory, not a correspondence file");
   std::ifstream in(path);
   if (!in) Fail(path, "cannot open the file (does it exist and is it readable?)");
   json j;

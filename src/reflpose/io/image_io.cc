@@ -16,6 +16,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 #include <sys/stat.h>
+#include <unistd.h>
+#include <fcntl.h>
 
 namespace reflpose {
 namespace {
@@ -275,9 +277,39 @@ void WriteHdr(const std::string& path, const Image& image) {
 // ---------------------------------------------------------------------------------------
 // PNG (OpenCV codecs; BGR order inside OpenCV)
 
+// libpng and libjpeg print their own message to stderr before OpenCV returns an empty image
+// for a truncated or corrupt file; the caller's one-line error says the same, so stderr is
+// pointed at /dev/null for the decoding call (files are read before any worker thread starts).
+class QuietStderr {
+ public:
+  QuietStderr() {
+    std::fflush(stderr);
+    saved_ = dup(2);
+    const int nul = open("/dev/null", O_WRONLY);
+    if (saved_ >= 0 && nul >= 0) dup2(nul, 2);
+    if (nul >= 0) close(nul);
+  }
+  ~QuietStderr() {
+    std::fflush(stderr);
+    if (saved_ >= 0) {
+      dup2(saved_, 2);
+      close(saved_);
+    }
+  }
+  QuietStderr(const QuietStderr&) = delete;
+  QuietStderr& operator=(const QuietStderr&) = delete;
+
+ private:
+  int saved_ = -1;
+};
+
 Image ReadPng(const std::string& path, bool linearize) {
   RequireReadable(path, "PNG/JPEG image");
-  cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
+  cv::Mat m;
+  {
+    const QuietStderr quiet;
+    m = cv::imread(path, cv::IMREAD_UNCHANGED);
+  }
   if (m.empty()) throw std::runtime_error("cannot read image '" + path + "': not a decodable PNG/JPEG");
   const double scale = m.depth() == CV_16U ? 1.0 / 65535.0 : 1.0 / 255.0;
   if (m.depth() != CV_8U && m.depth() != CV_16U) {

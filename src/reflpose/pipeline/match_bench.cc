@@ -10,6 +10,7 @@
 #include "reflpose/core/gbr.h"
 #include "reflpose/core/reflection.h"
 #include "reflpose/core/rotation.h"
+#include "reflpose/pipeline/training_data.h"
 #include "reflpose/pipeline/distortion.h"
 #include "reflpose/shape/integrate.h"
 #include "reflpose/solver/point_transform.h"
@@ -232,12 +233,7 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
                                           const std::function<void(const MatchBenchPair&, int, int)>& progress) {
   namespace fs = std::filesystem;
   std::vector<fs::path> dirs;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    if (e.is_directory() && fs::exists(e.path() / "gt.json") && fs::exists(e.path() / "view1.exr")) dirs.push_back(e.path());
-  }
-  std::sort(dirs.begin(), dirs.end());
-  if (o.max_pairs > 0 && static_cast<int>(dirs.size()) > o.max_pairs) dirs.resize(o.max_pairs);
-  if (dirs.empty()) throw std::runtime_error(dir + ": no pair directory with gt.json and view1.exr");
+  for (const std::string& d : ListPairDirectories(dir, "gt.json", "view1.exr", o.max_pairs)) dirs.emplace_back(d);
   MatchPipelineOptions matcher = o.matcher;
   matcher.align_solver = o.solver;
   std::vector<MatchBenchPair> out;

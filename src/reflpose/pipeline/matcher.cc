@@ -286,6 +286,29 @@ ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop) {
   return out;
 }
 
+namespace {
+// Of two answers of the align matcher, the one whose refinement objective is larger (b only when
+// its alignment succeeded), with both answers' times and a note naming the two and the one kept.
+MatchResult KeepLargerObjective(MatchResult a, MatchResult b, const std::string& what, const char* name_a,
+                                const char* name_b) {
+  const bool take_b = b.align.ok && (!a.align.ok || b.align.objective > a.align.objective);
+  MatchResult& keep = take_b ? b : a;
+  const MatchResult& other = take_b ? a : b;
+  keep.step1_candidate = take_b ? 1 : 0;
+  keep.other_candidate_objective = other.align.objective;
+  keep.time_features_s += other.time_features_s;
+  keep.time_match_s += other.time_match_s;
+  keep.time_step1_s += other.time_step1_s;
+  keep.time_sweep_s += other.time_sweep_s;
+  keep.time_refine_s += other.time_refine_s;
+  char line[240];
+  std::snprintf(line, sizeof line, "%s: objective %.3f against %.3f, %s kept; ", what.c_str(), b.align.objective,
+                a.align.objective, take_b ? name_b : name_a);
+  keep.note = line + keep.note;
+  return std::move(keep);
+}
+}  // namespace
+
 MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipelineOptions& o) {
   if (o.work_size % 8 != 0 || o.work_size < 32) throw std::invalid_argument("work_size must be >= 32 and divisible by 8");
   ValidateViewInput(v1, "view 1", o.min_mask_pixels);
@@ -327,21 +350,17 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     if (!s1b.ok) return a;
     oa.step1_override = s1b.model;
     MatchResult b = MatchCropped(c1, crop1, std::move(rm1_in), c2, crop2, std::move(rm2_in), oa);
-    const bool take_b = b.align.ok && (!a.align.ok || b.align.objective > a.align.objective);
-    MatchResult& keep = take_b ? b : a;
-    const MatchResult& other = take_b ? a : b;
-    keep.step1_candidate = take_b ? 1 : 0;
-    keep.other_candidate_objective = other.align.objective;
-    keep.time_features_s += other.time_features_s;
-    keep.time_match_s += other.time_match_s;
-    keep.time_step1_s += other.time_step1_s;
-    keep.time_sweep_s += other.time_sweep_s;
-    keep.time_refine_s += other.time_refine_s;
-    char line[160];
-    std::snprintf(line, sizeof line, "second step-1 candidate (%zu rows outside the first's inliers): objective %.3f against %.3f, %s kept; ",
-                  rest.pixel_normal.size(), b.align.objective, a.align.objective, take_b ? "second" : "first");
-    keep.note = line + keep.note;
-    return std::move(keep);
+    return KeepLargerObjective(std::move(a), std::move(b), "second step-1 candidate (" + std::to_string(rest.pixel_normal.size()) +
+                               " rows outside the first's inliers)", "first", "second");
+  }
+  if (o.warp2_step1_rounds > 0 && o.warp2_keep_unwarped && o.rm_matcher == "align") {
+    MatchPipelineOptions oa = o;
+    oa.warp2_keep_unwarped = false;
+    oa.warp2_step1_rounds = 0;
+    MatchResult a = MatchCropped(c1, crop1, rm1_in, c2, crop2, rm2_in, oa);
+    oa.warp2_step1_rounds = o.warp2_step1_rounds;
+    MatchResult b = MatchCropped(c1, crop1, std::move(rm1_in), c2, crop2, std::move(rm2_in), oa);
+    return KeepLargerObjective(std::move(a), std::move(b), "unwarped and warped matching", "unwarped", "warped");
   }
   MatchResult r;
   r.crop1 = crop1;

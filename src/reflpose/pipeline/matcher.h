@@ -110,6 +110,10 @@ struct MatchPipelineOptions {
   // give more step-1 inliers), else the rounds stop. 0 = off.
   int warp2_step1_rounds = 0;
   bool warp2_accept_any = true;
+  // With warp2_step1_rounds (align matcher): the pipeline also runs without the warp, and of the
+  // two answers the one whose RM refinement objective is larger is kept (step1_candidate 0 =
+  // unwarped, 1 = warped), like second_step1. Opt-in; costs both runs.
+  bool warp2_keep_unwarped = false;
   float rm_min_confidence = 0.3f;  // RM texels matched (confidence of the estimate)
   RmEstimateOptions rm;          // RM estimation (reflection layout, 128)
   int min_mask_pixels = 500;     // fewer object pixels is an error

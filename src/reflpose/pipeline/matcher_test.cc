@@ -505,6 +505,20 @@ TEST_F(Matcher, WarpedMatchingKeepsViewTwosOwnPixels) {
   std::printf("[warped matching] inliers %d (unwarped %d), mean |uv2 - uv1 - shift| %.3f px\n", n, plain_inliers, e / n);
 }
 
+TEST_F(Matcher, WarpedAndUnwarpedAnswersAreComparedWhenAsked) {
+  // warp2_keep_unwarped runs the pipeline with and without the warp; R21 = I aligns no RM, so
+  // neither answer has an objective and the unwarped one is kept, said in the note.
+  ShiftedBlobs b;
+  b.o.warp2_step1_rounds = 1;
+  b.o.warp2_keep_unwarped = true;
+  const MatchResult r = MatchViews(b.v1, b.v2, b.o);
+  std::printf("[keep unwarped] %s\n", r.note.c_str());
+  ASSERT_NE(r.note.find("unwarped and warped matching"), std::string::npos) << r.note;
+  EXPECT_NE(r.note.find("unwarped kept"), std::string::npos) << r.note;
+  EXPECT_EQ(r.step1_candidate, 0);
+  EXPECT_TRUE(r.warp2_inliers.empty());  // the kept answer is the unwarped run's
+}
+
 TEST_F(Matcher, BadInputs) {
   const ViewInput good = Sphere(100, 100, 50, 50, 40);
   MatchPipelineOptions o;

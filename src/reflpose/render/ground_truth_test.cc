@@ -274,6 +274,25 @@ TEST(SceneSpec, BadSpecsFailWithClearMessages) {
   s = GoodSpec();
   s.erase("R1");
   EXPECT_NE(SpecError(s).find("missing R1"), std::string::npos);
+
+  // Values that used to pass: a ray-tracer abort, wrapped integers, ignored wrong types.
+  s = GoodSpec();
+  s["pixels_per_unit"] = 1e-20;
+  EXPECT_NE(SpecError(s).find("pixels_per_unit must be in"), std::string::npos) << SpecError(s);
+  s = GoodSpec();
+  s["resolution"] = 4294967328.0;  // a double: not an integer
+  EXPECT_NE(SpecError(s).find("resolution must be"), std::string::npos) << SpecError(s);
+  s["resolution"] = uint64_t(4294967328ull);  // 2^32 + 32 would wrap to 32
+  EXPECT_NE(SpecError(s).find("resolution must be in [1, 8192]"), std::string::npos) << SpecError(s);
+  s = GoodSpec();
+  s["shape"]["resolution"] = int64_t(4294967320ll);
+  EXPECT_NE(SpecError(s).find("shape.resolution is out of the integer range"), std::string::npos) << SpecError(s);
+  s = GoodSpec();
+  s["shape"]["bumps"] = "x";
+  EXPECT_NE(SpecError(s).find("shape.bumps must be an object"), std::string::npos) << SpecError(s);
+  s = GoodSpec();
+  s["euler_zxz_deg"] = {"a", 1, 2};
+  EXPECT_NE(SpecError(s).find("euler_zxz_deg must be"), std::string::npos) << SpecError(s);
 }
 
 TEST(SceneSpec, ReadsRealAssetsFromDebianPackages) {

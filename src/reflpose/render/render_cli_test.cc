@@ -103,6 +103,10 @@ TEST_F(RenderCli, UnknownMaterialAndBadOptions) {
   s = GoodSpec();
   s["options"]["interreflection"] = "yes";
   ExpectOneLineError(s, "options.interreflection");
+  s = GoodSpec();
+  s["options"] = 5;  // used to be replaced by the defaults
+  ExpectOneLineError(s, "\"options\" must be an object");
+  ExpectOneLineError(json::array({1, 2}), "top level must be a JSON object");
 }
 
 TEST_F(RenderCli, MissingOrInvalidSpecFile) {
@@ -113,6 +117,10 @@ TEST_F(RenderCli, MissingOrInvalidSpecFile) {
   r = Exec("render --spec " + P("bad.json") + " --out " + P("out"));
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("not valid JSON"), std::string::npos) << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  r = Exec("render --spec " + dir_.string() + " --out " + P("out"));  // a directory
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("is a directory"), std::string::npos) << r.out;
   EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
 }
 

@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 
 #include <fstream>
+#include <limits>
 #include <stdexcept>
 
 #include "reflpose/core/rotation.h"
@@ -29,6 +30,10 @@ double Num(const json& j, const char* key, double def, const std::string& where)
 int Int(const json& j, const char* key, int def, const std::string& where) {
   if (!j.contains(key)) return def;
   if (!j[key].is_number_integer()) Fail(where + "." + key + " must be an integer");
+  if (j[key].is_number_unsigned() ? j[key].get<uint64_t>() > uint64_t(std::numeric_limits<int>::max())
+                                  : (j[key].get<int64_t>() > std::numeric_limits<int>::max() ||
+                                     j[key].get<int64_t>() < std::numeric_limits<int>::min()))
+    Fail(where + "." + key + " is out of the integer range");
   return j[key].get<int>();
 }
 
@@ -239,6 +244,7 @@ std::shared_ptr<TriangleMesh> ShapeFromSpec(const json& s, const SpecContext& ct
     o.seed = uint64_t(Int(s, "seed", 0, "shape"));
     if (s.contains("bumps")) {
       const json& b = s["bumps"];
+      if (!b.is_object()) Fail("shape.bumps must be an object ({\"count\", \"amplitude\", \"width\"})");
       o.bumps.count = Int(b, "count", 0, "shape.bumps");
       o.bumps.amplitude = Num(b, "amplitude", o.bumps.amplitude, "shape.bumps");
       o.bumps.width = Num(b, "width", o.bumps.width, "shape.bumps");
@@ -279,6 +285,9 @@ RenderOptions OptionsFromSpec(const json& o) {
   r.interreflection_samples = Int(o, "interreflection_samples", r.interreflection_samples, "options");
   r.exposure_stops = Num(o, "exposure_stops", r.exposure_stops, "options");
   r.noise_sigma = Num(o, "noise_sigma", r.noise_sigma, "options");
+  // Beyond these the radiance overflows to Inf / NaN pixels.
+  CheckRange(r.exposure_stops, -60.0, 60.0, "options.exposure_stops");
+  CheckRange(r.noise_sigma, 0.0, 1e3, "options.noise_sigma");
   r.png_white = Num(o, "png_white", r.png_white, "options");
   r.max_pixel_corrs = Int(o, "max_pixel_corrs", r.max_pixel_corrs, "options");
   r.reflection_corr_grid = Int(o, "reflection_corr_grid", r.reflection_corr_grid, "options");
@@ -301,19 +310,29 @@ Scene SceneFromSpec(const json& spec, const SpecContext& ctx) {
   int w = 128, h = 128;
   if (spec.contains("resolution")) {
     const json& r = spec["resolution"];
+    // Read wide, so that a huge value is refused instead of wrapping around.
+    auto side = [](const json& v) {
+      return v.is_number_unsigned() ? int64_t(std::min<uint64_t>(v.get<uint64_t>(), uint64_t(1) << 40)) : v.get<int64_t>();
+    };
+    int64_t w64 = 0, h64 = 0;
     if (r.is_number_integer()) {
-      w = h = r.get<int>();
+      w64 = h64 = side(r);
     } else if (r.is_array() && r.size() == 2 && r[0].is_number_integer() && r[1].is_number_integer()) {
-      w = r[0].get<int>();
-      h = r[1].get<int>();
+      w64 = side(r[0]);
+      h64 = side(r[1]);
     } else {
       Fail("resolution must be an integer or [width, height]");
     }
+    if (w64 <= 0 || h64 <= 0 || w64 > 8192 || h64 > 8192)
+      Fail("resolution must be in [1, 8192], got " + std::to_string(w64) + "x" + std::to_string(h64));
+    w = int(w64);
+    h = int(h64);
   }
   if (w <= 0 || h <= 0 || w > 8192 || h > 8192)
     Fail("resolution must be in [1, 8192], got " + std::to_string(w) + "x" + std::to_string(h));
   const double ppu = Num(spec, "pixels_per_unit", std::min(w, h) / 2.2, "spec");
-  if (!(ppu > 0)) Fail("pixels_per_unit must be > 0");
+  // Far outside this range the camera rays' origins overflow the ray tracer's precision.
+  if (!(ppu >= 1e-6 && ppu <= 1e9)) Fail("pixels_per_unit must be in [1e-6, 1e9]");
   if (!spec.contains("R1")) Fail("missing R1 (3x3 world-to-camera-1 rotation)");
   const Mat3 R1 = RotationFromJson(spec["R1"], "R1");
   Mat3 R2;
@@ -323,7 +342,8 @@ Scene SceneFromSpec(const json& spec, const SpecContext& ctx) {
     R2 = RotationFromJson(spec["R21"], "R21").transpose() * R1;
   } else if (spec.contains("euler_zxz_deg")) {
     const json& e = spec["euler_zxz_deg"];
-    if (!e.is_array() || e.size() != 3) Fail("euler_zxz_deg must be [phi, eta, theta]");
+    if (!e.is_array() || e.size() != 3 || !e[0].is_number() || !e[1].is_number() || !e[2].is_number())
+      Fail("euler_zxz_deg must be [phi, eta, theta] (three numbers, degrees)");
     const Mat3 R21 = EulerZXZToRotation<double>(DegToRad(e[0].get<double>()), DegToRad(e[1].get<double>()),
                                                 DegToRad(e[2].get<double>()));
     R2 = R21.transpose() * R1;
@@ -351,6 +371,7 @@ Scene SceneFromSpec(const json& spec, const SpecContext& ctx) {
 }
 
 Scene LoadSceneSpec(const std::string& path, const std::string& assets_dir) {
+  if (!FileExists(path)) throw std::runtime_error("cannot read scene spec '" + path + "': not an existing regular file");
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot read scene spec '" + path + "': file does not exist or is unreadable");
   json spec;

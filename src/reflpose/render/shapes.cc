@@ -73,11 +73,18 @@ TriangleMesh LoadMesh(const std::string& path, MeshUpAxis up, bool use_file_norm
     throw std::runtime_error("cannot read mesh '" + path + "': file does not exist (check the path or --assets)");
   }
   Assimp::Importer importer;
-  const aiScene* scene = importer.ReadFile(
-      path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
-                aiProcess_FindDegenerates | aiProcess_SortByPType | (use_file_normals ? 0u : unsigned(aiProcess_DropNormals)));
+  const aiScene* scene = nullptr;
+  try {
+    scene = importer.ReadFile(
+        path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_PreTransformVertices |
+                  aiProcess_FindDegenerates | aiProcess_SortByPType | (use_file_normals ? 0u : unsigned(aiProcess_DropNormals)));
+  } catch (const std::bad_alloc&) {  // e.g. a header that claims billions of vertices
+    throw std::runtime_error("cannot read mesh '" + path + "': out of memory (corrupt header or far too large a mesh)");
+  }
   if (!scene || !scene->mRootNode || scene->mNumMeshes == 0) {
-    throw std::runtime_error("cannot read mesh '" + path + "': " + importer.GetErrorString());
+    const std::string why = importer.GetErrorString();
+    throw std::runtime_error("cannot read mesh '" + path + "': " +
+                             (why.empty() ? std::string("no mesh found (not a readable OBJ / PLY / mesh file)") : why));
   }
   TriangleMesh mesh;
   bool all_normals = true;

@@ -58,10 +58,11 @@ std::string SyntheticOptions::Check() const {
       !(reflection_outlier_ratio >= 0.0 && reflection_outlier_ratio <= 1.0)) {
     return "outlier ratios must be in [0, 1]";
   }
-  if (!(pixel_noise_px >= 0.0 && normal_noise_deg >= 0.0 && reflection_noise_deg >= 0.0)) {
-    return "noise levels must be >= 0";
+  if (!(pixel_noise_px >= 0.0 && normal_noise_deg >= 0.0 && reflection_noise_deg >= 0.0) ||
+      !std::isfinite(pixel_noise_px) || !std::isfinite(normal_noise_deg) || !std::isfinite(reflection_noise_deg)) {
+    return "noise levels must be finite and >= 0";
   }
-  if (!(pixels_per_unit > 0.0) || !(min_facing >= 0.0 && min_facing < 0.9)) {
+  if (!(pixels_per_unit > 0.0) || !std::isfinite(pixels_per_unit) || !(min_facing >= 0.0 && min_facing < 0.9)) {
     return "pixels_per_unit must be > 0 and min_facing in [0, 0.9)";
   }
   return "";
