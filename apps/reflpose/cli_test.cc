@@ -206,6 +206,10 @@ TEST_F(Cli, EstimateBadInputs) {
   ExpectOneLineError(est("nan.exr", "mask.png"), "NaN or Inf");
   ExpectOneLineError(est("inf.exr", "mask.png"), "NaN or Inf");
   ExpectOneLineError(est("img.png", "mask.png") + " --model-sfs " + P("none.pt"), "model file not found");
+  Write("corrupt.pt", "not a model");
+  Write("corrupt.pt.json", "{}");
+  ExpectOneLineError(est("img.png", "mask.png") + " --model-normal " + P("corrupt.pt"), "--model-normal");
+  EXPECT_FALSE(fs::exists(P("out")));  // refused before --out was made
   fs::create_directories(P("out"));
   Write("out/keep.txt", "user file");
   ExpectOneLineError(est("img.png", "mask.png"), "not empty");

@@ -1,5 +1,8 @@
 #include "estimate_args.h"
 
+#include "reflpose/nn/feature_extractor.h"
+#include "reflpose/nn/sfs_training.h"
+
 #include <filesystem>
 
 #include "commands.h"
@@ -61,6 +64,18 @@ EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
   if (!bad.empty()) throw CommandError("invalid option: " + bad);
   for (const std::string& m : {a.model_sfs, a.model_normal}) {
     if (!std::filesystem::exists(m)) throw CommandError(m + ": model file not found");
+  }
+  // Loaded once here, so that a corrupt or wrong model file is refused before anything is
+  // written (the pipeline loads them again; about 0.1 s).
+  try {
+    (void)SfsEstimator::Load(a.model_sfs, a.threads);
+  } catch (const std::exception& e) {
+    throw CommandError("--model-sfs " + a.model_sfs + ": " + e.what());
+  }
+  try {
+    (void)FeatureExtractor::Load(a.model_normal, a.threads);
+  } catch (const std::exception& e) {
+    throw CommandError("--model-normal " + a.model_normal + ": " + e.what());
   }
   return o;
 }

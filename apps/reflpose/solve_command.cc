@@ -131,7 +131,7 @@ void RegisterSolveCommand(CLI::App& app) {
       ->check(kNonNegative)->capture_default_str();
   sub->add_flag("--no-joint", a->no_joint, "skip the final joint refinement (paper's plain two-step)");
   sub->add_option("--principal-point", a->principal, "cu cv [px] for the translation (default: file's, else 0 0)")->expected(2);
-  sub->add_option("--pixels-per-unit", a->pixels_per_unit, "orthographic scale for t21 (default: file's, else 1 = pixels)");
+  sub->add_option("--pixels-per-unit", a->pixels_per_unit, "orthographic scale for t21 (default: file's, else 1 = pixels)")->check(kPositive);
   sub->add_flag("--quiet", a->quiet, "print nothing on success");
   sub->add_flag("--rerun-step1", a->rerun_step1, "run step 1 (RANSAC) on the rows even when the file carries a step-1 model (\"step1\", written by `reflpose match`)");
   sub->callback([a]() { RunSolve(*a); });
