@@ -741,7 +741,7 @@ void RegisterBenchCommand(CLI::App& app) {
   auto bp = std::make_shared<BenchPairsArgs>();
   CLI::App* ps = bench->add_subcommand("pairs", "Relative-pose error of the full method, its ablations and the baselines on pair directories");
   ps->add_option("--pairs", bp->pairs, "directory of pair directories (view*.exr, mask*.png, gt.json)")->required();
-  ps->add_option("--method", bp->methods, "full, no-rm, no-joint, no-aug, colmap, sift, ortho-sfm, identity (reference: R21 = I) (repeat or comma-separate), or all")
+  ps->add_option("--method", bp->methods, "full, no-rm, no-joint, no-aug, colmap, sift, ortho-sfm, identity (reference: R21 = I), rm-search (the rotation from the two RMs alone) (repeat or comma-separate), or all")
       ->delimiter(',')->capture_default_str();
   ps->add_option("--max-pairs", bp->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
   AddEstimateCliOptions(ps, &bp->common);

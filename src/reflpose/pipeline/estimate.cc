@@ -172,6 +172,23 @@ void EstimateTwoViewRms(const Image& normals1, const Image& image1, const Image&
   *rm2 = EstimateRm(StackRows(n1in2, normals2), im, mk, o);
 }
 
+RmRotationSearchResult RmRotationFromImages(const Image& image1_in, const Image& mask1, const Image& image2_in,
+                                            const Image& mask2, const EstimateOptions& o, const RmRotationSearchOptions& search) {
+  const std::string bad = o.Check();
+  if (!bad.empty()) throw std::invalid_argument("invalid estimate options: " + bad);
+  ValidateViewInput(ViewInput{image1_in, mask1, {}}, "view 1", o.single_view.min_mask_pixels, false);
+  ValidateViewInput(ViewInput{image2_in, mask2, {}}, "view 2", o.single_view.min_mask_pixels, false);
+  const double scale = o.normalize_intensity ? CommonIntensityScale(image1_in, mask1, image2_in, mask2) : 1.0;
+  SingleViewOptions sv = o.single_view;
+  sv.integrate = false;
+  sv.threads = o.threads;
+  const SingleViewResult v1 = EstimateSingleView(Scaled(image1_in, scale), mask1, sv);
+  const SingleViewResult v2 = EstimateSingleView(Scaled(image2_in, scale), mask2, sv);
+  const RmGrid rm1 = EstimateRm(v1.normals, v1.input.image, v1.input.mask, o.matcher.rm);
+  const RmGrid rm2 = EstimateRm(v2.normals, v2.input.image, v2.input.mask, o.matcher.rm);
+  return SearchRmRotation(rm1, rm2, o.matcher.rm_align, search);
+}
+
 EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Image& image2_in, const Image& mask2,
                             const EstimateOptions& o, const std::function<void(const std::string&)>& progress) {
   const std::string bad = o.Check();

@@ -17,6 +17,7 @@
 
 #include "reflpose/core/image.h"
 #include "reflpose/pipeline/matcher.h"
+#include "reflpose/pipeline/rm_align.h"
 #include "reflpose/pipeline/single_view.h"
 #include "reflpose/solver/no_rm.h"
 #include "reflpose/solver/two_step.h"
@@ -86,6 +87,14 @@ struct EstimateResult {
 EstimateResult EstimatePose(const Image& image1, const Image& mask1, const Image& image2, const Image& mask2,
                             const EstimateOptions& options,
                             const std::function<void(const std::string&)>& progress = {});
+
+// The rotation from the two views' RMs alone (`bench pairs --method rm-search`): one intensity
+// scale for both images, the single view per image, the RMs splatted from the networks'
+// normals (options.matcher.rm), then SearchRmRotation (pipeline/rm_align.h). No matching, no
+// GBR. Throws like EstimatePose on bad input.
+RmRotationSearchResult RmRotationFromImages(const Image& image1, const Image& mask1, const Image& image2,
+                                            const Image& mask2, const EstimateOptions& options,
+                                            const RmRotationSearchOptions& search = {});
 
 // Spreads the per-match corrections that make matched normals agree in 3D (n1 = R21 n2,
 // both moved half way) over each map, Gaussian-weighted by image distance (sigma) and

@@ -41,7 +41,7 @@ double Since(std::chrono::steady_clock::time_point t) {
 }  // namespace
 
 const std::vector<std::string>& PairsBenchMethods() {
-  static const std::vector<std::string> m = {"full", "no-rm", "no-joint", "no-aug", "colmap", "sift", "ortho-sfm", "identity"};
+  static const std::vector<std::string> m = {"full", "no-rm", "no-joint", "no-aug", "colmap", "sift", "ortho-sfm", "identity", "rm-search"};
   return m;
 }
 
@@ -49,7 +49,7 @@ std::string PairsBenchOptions::Check() const {
   if (methods.empty()) return "no method";
   for (const std::string& m : methods) {
     if (std::find(PairsBenchMethods().begin(), PairsBenchMethods().end(), m) == PairsBenchMethods().end()) {
-      return "unknown method '" + m + "' (full, no-rm, no-joint, no-aug, colmap, sift, ortho-sfm, identity)";
+      return "unknown method '" + m + "' (full, no-rm, no-joint, no-aug, colmap, sift, ortho-sfm, identity, rm-search)";
     }
     if (m == "no-aug" && no_aug_normal_model.empty()) return "no-aug needs the feature model trained without GBR augmentation";
   }
@@ -77,6 +77,12 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
         if (method == "identity") {  // reference: R21 = I (the error is the true rotation angle)
           row.ok = true;
           row.error_deg = RotationErrorDeg(Mat3::Identity(), gt);
+          row.time_s = Since(t0);
+        } else if (method == "rm-search") {  // the rotation from the two RMs alone (opt-in)
+          const RmRotationSearchResult r = RmRotationFromImages(im1, m1, im2, m2, o.estimate);
+          row.ok = r.ok;
+          row.message = r.message;
+          if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
           row.time_s = Since(t0);
         } else if (method == "colmap" || method == "sift" || method == "ortho-sfm") {
           BaselineOptions b = o.baseline;

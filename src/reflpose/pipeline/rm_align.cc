@@ -1,6 +1,7 @@
 #include "reflpose/pipeline/rm_align.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <stdexcept>
 
@@ -594,6 +595,79 @@ double RmAlignmentScore(const RmGrid& rm1_in, const RmGrid& rm2_in, const Gbr& g
   const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels, maps.c);
   if (t1.empty()) return -1.0;
   return ScoreTransfer(g1, R21, g2, t1, rm2, c2, o, nullptr).corr;
+}
+
+std::string RmRotationSearchOptions::Check() const {
+  if (!(step_deg > 0.0 && step_deg <= 90.0) || !(eta_step_deg > 0.0 && eta_step_deg <= 90.0))
+    return "grid steps must be in (0, 90] deg";
+  if (!(max_eta_deg >= 0.0 && max_eta_deg <= 180.0)) return "max_eta_deg must be in [0, 180]";
+  if (grid_texels < 10 || keep < 1 || refine_evals < 0) return "grid_texels >= 10, keep >= 1, refine_evals >= 0";
+  return "";
+}
+
+RmRotationSearchResult SearchRmRotation(const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& options,
+                                        const RmRotationSearchOptions& search) {
+  RmRotationSearchResult res;
+  const std::string bad = search.Check();
+  if (!bad.empty()) throw std::invalid_argument("RM rotation search: " + bad);
+  RmAlignOptions o = options;
+  o.diffuse_base = 0.0;  // the base is fitted under step 1's G21, which there is none of
+  const Gbr I;
+  double c2_grid = 1.0, c2 = 1.0;
+  const std::vector<Texel> tg = SampleTexels(rm1, rm2, o, &c2_grid, search.grid_texels);
+  const std::vector<Texel> tf = SampleTexels(rm1, rm2, o, &c2, o.max_texels);
+  if (tg.empty() || tf.empty()) {
+    res.message = "too few confident RM texels";
+    return res;
+  }
+  auto rot = [](double phi, double eta, double theta) { return EulerZXZToRotation<double>(phi, eta, theta); };
+  // The grid, one (phi, theta) row per task; the results are taken in grid order.
+  const int np = static_cast<int>(std::ceil(360.0 / search.step_deg - 1e-9));
+  const int ne = static_cast<int>(std::floor(search.max_eta_deg / search.eta_step_deg + 1e-9)) + 1;
+  std::vector<std::array<double, 4>> grid(static_cast<size_t>(np) * ne * np);  // score, phi, eta, theta
+#pragma omp parallel for schedule(dynamic)
+  for (int a = 0; a < np; ++a)
+    for (int e = 0; e < ne; ++e)
+      for (int b = 0; b < np; ++b) {
+        const double phi = DegToRad(search.step_deg * a), eta = DegToRad(search.eta_step_deg * e),
+                     theta = DegToRad(search.step_deg * b);
+        const double sc = ScoreTransfer(I, rot(phi, eta, theta), I, tg, rm2, c2_grid, o, nullptr).corr;
+        grid[(static_cast<size_t>(a) * ne + e) * np + b] = {sc, phi, eta, theta};
+      }
+  res.evaluations = static_cast<int>(grid.size());
+  std::vector<size_t> order(grid.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  const size_t k = std::min<size_t>(search.keep, order.size());
+  std::partial_sort(order.begin(), order.begin() + k, order.end(),
+                    [&](size_t x, size_t y) { return grid[x][0] > grid[y][0] || (grid[x][0] == grid[y][0] && x < y); });
+  using V3 = Eigen::Matrix<double, 3, 1>;
+  auto objective = [&](const V3& x) { return ScoreTransfer(I, rot(x(0), x(1), x(2)), I, tf, rm2, c2, o, nullptr).corr; };
+  std::vector<V3> xs(k);
+  std::vector<double> fs(k, -2.0);
+#pragma omp parallel for schedule(dynamic)
+  for (int q = 0; q < static_cast<int>(k); ++q) {
+    const std::array<double, 4>& g = grid[order[q]];
+    const V3 x0(g[1], g[2], g[3]);
+    const V3 step = V3(DegToRad(search.step_deg), DegToRad(search.eta_step_deg), DegToRad(search.step_deg)) * 0.5;
+    if (search.refine_evals > 0) {
+      xs[q] = NelderMeadMax<3>(objective, x0, step, search.refine_evals, &fs[q]);
+    } else {
+      xs[q] = x0;
+      fs[q] = objective(x0);
+    }
+  }
+  int best = -1;
+  for (int q = 0; q < static_cast<int>(k); ++q)
+    if (fs[q] > -1.0 && (best < 0 || fs[q] > fs[best])) best = q;
+  res.evaluations += static_cast<int>(k) * std::max(1, search.refine_evals);
+  if (best < 0) {
+    res.message = "no rotation gave the two RMs enough shared texels";
+    return res;
+  }
+  res.ok = true;
+  res.R21 = rot(xs[best](0), xs[best](1), xs[best](2));
+  res.score = fs[best];
+  return res;
 }
 
 }  // namespace reflpose

@@ -154,4 +154,30 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
 double RmAlignmentScore(const RmGrid& rm1, const RmGrid& rm2, const Gbr& g1, const Mat3& R21, const Gbr& g2,
                         const RmAlignOptions& options = {});
 
+// Rotation from the two RMs alone (opt-in; `bench pairs --method rm-search`): no pixel or 3D
+// rows and no GBR (G1 = G2 = I), R21 = Rz(phi) Rx(eta) Rz(-theta) maximising the sweep's score
+// (RmAlignmentScore without the diffuse base, which needs step 1's G21) over a grid of
+// (phi, theta) every step_deg and eta in [0, max_eta_deg] every eta_step_deg (grid_texels RM1
+// texels), then Nelder-Mead from the keep best grid points on options.max_texels texels.
+// The environment is the one thing the two views share when their single-view normals are
+// too poor to match (docs/estimate.md, "Rotation from the RMs alone"). Deterministic.
+struct RmRotationSearchOptions {
+  double step_deg = 15.0;       // phi, theta grid step
+  double eta_step_deg = 7.5;    // eta grid step
+  double max_eta_deg = 90.0;    // eta grid end
+  int grid_texels = 750;        // RM1 texels scored on the grid
+  int keep = 5;                 // grid maxima refined
+  int refine_evals = 150;       // Nelder-Mead evaluations per refined start
+  std::string Check() const;
+};
+struct RmRotationSearchResult {
+  bool ok = false;
+  Mat3 R21 = Mat3::Identity();
+  double score = -1.0;          // at R21, on options.max_texels texels
+  int evaluations = 0;
+  std::string message;          // why not ok
+};
+RmRotationSearchResult SearchRmRotation(const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& options = {},
+                                        const RmRotationSearchOptions& search = {});
+
 }  // namespace reflpose

@@ -302,6 +302,29 @@ TEST(RmAlign, RefinementRepairsAWrongStepOneModel) {
   EXPECT_TRUE(r2.R21 == r.R21);
 }
 
+TEST(RmRotationSearch, FindsTheRotationOfTwoMirrorSpheresFromTheirRmsAlone) {
+  // No step 1, no rows: two undistorted mirror spheres 30 deg apart; the rotation comes from the
+  // environment the two RMs share. The grid is 15 / 7.5 deg; the refinement must do better.
+  const Mat3 R21 = RotationFromAxisAngle(Vec3(0.4, -0.7, 0.3).normalized() * DegToRad(30.0));
+  const RmGrid rm1 = SphereRm(Mat3::Identity(), Gbr{}), rm2 = SphereRm(R21.transpose(), Gbr{});
+  const RmRotationSearchResult r = SearchRmRotation(rm1, rm2);
+  ASSERT_TRUE(r.ok) << r.message;
+  const double err = RotationErrorDeg(r.R21, R21);
+  std::printf("[rm rotation search] error %.2f deg, score %.3f, %d evaluations\n", err, r.score, r.evaluations);
+  EXPECT_LT(err, 3.0);
+  EXPECT_GT(r.score, RmAlignmentScore(rm1, rm2, Gbr{}, Mat3::Identity(), Gbr{}));
+  // Without the refinement the answer is a grid point, within a grid step of the truth.
+  RmRotationSearchOptions coarse;
+  coarse.refine_evals = 0;
+  const RmRotationSearchResult g = SearchRmRotation(rm1, rm2, {}, coarse);
+  ASSERT_TRUE(g.ok);
+  EXPECT_LT(RotationErrorDeg(g.R21, R21), 15.0);
+  RmRotationSearchOptions bad;
+  bad.step_deg = 0.0;
+  EXPECT_THROW(SearchRmRotation(rm1, rm2, {}, bad), std::invalid_argument);
+  EXPECT_THROW(SearchRmRotation(rm1, RmGrid{}), std::invalid_argument);
+}
+
 TEST(RmAlign, BadInputs) {
   Step1Model m;
   EXPECT_THROW(AlignRmsOverEta(m, RmGrid{}, RmGrid{}), std::invalid_argument);
