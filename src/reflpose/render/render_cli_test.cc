@@ -68,6 +68,15 @@ TEST_F(RenderCli, UnknownMeshPath) {
   ExpectOneLineError(s, "unknown mesh path");
 }
 
+TEST_F(RenderCli, PlyHeaderClaimingTooManyVertices) {
+  // Used to keep assimp reading for minutes; now refused from the header and the file size.
+  std::ofstream(P("huge.ply")) << "ply\nformat ascii 1.0\nelement vertex 1000000000\nproperty float x\n"
+                                  "property float y\nproperty float z\nend_header\n0 0 0\n";
+  json s = GoodSpec();
+  s["shape"] = {{"mesh", "huge.ply"}};
+  ExpectOneLineError(s, "claims 1000000000 vertices");
+}
+
 TEST_F(RenderCli, UnreadableHdr) {
   std::ofstream(P("broken.hdr")) << "this is not a Radiance file\n";
   json s = GoodSpec();

@@ -5,6 +5,9 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <string>
+#include <fstream>
+#include <cstdio>
 #include <stdexcept>
 #include <sys/stat.h>
 
@@ -67,11 +70,36 @@ void TriangleMesh::Check(const std::string& what) const {
       throw std::runtime_error("mesh '" + what + "' has out-of-range triangle indices");
 }
 
+namespace {
+
+// A PLY header's vertex count, checked against the file size before assimp reads it (a header
+// that claims far more vertices than the file can hold made assimp run for minutes).
+void CheckPlyHeader(const std::string& path, long long file_size) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  if (!std::getline(in, line) || line.rfind("ply", 0) != 0) return;  // not a PLY: assimp says so
+  bool ascii = false;
+  for (int k = 0; k < 200 && std::getline(in, line); ++k) {
+    if (line.rfind("format ascii", 0) == 0) ascii = true;
+    if (line.rfind("end_header", 0) == 0) break;
+    long long n = 0;
+    if (std::sscanf(line.c_str(), "element vertex %lld", &n) == 1) {
+      const long long min_bytes = ascii ? 6 : 12;  // three numbers per vertex at the least
+      if (n < 0 || n > file_size / min_bytes)
+        throw std::runtime_error("cannot read mesh '" + path + "': its header claims " + std::to_string(n) +
+                                 " vertices, more than the file's " + std::to_string(file_size) + " bytes can hold");
+    }
+  }
+}
+
+}  // namespace
+
 TriangleMesh LoadMesh(const std::string& path, MeshUpAxis up, bool use_file_normals) {
   struct stat st;
   if (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
     throw std::runtime_error("cannot read mesh '" + path + "': file does not exist (check the path or --assets)");
   }
+  CheckPlyHeader(path, static_cast<long long>(st.st_size));
   Assimp::Importer importer;
   const aiScene* scene = nullptr;
   try {
