@@ -165,6 +165,9 @@ TEST_F(Cli, MoreBadInputsGetOneLine) {
   ExpectOneLineError("solve --corrs " + dir_.string() + " --out " + P("pose.json"), "is a directory");
   ExpectOneLineError("dataset --out " + P("ds") + " --count 1 --split test --assets " + P("no-such-dir"), "not an existing directory");
   EXPECT_FALSE(fs::exists(P("ds")));
+  ExpectOneLineError("train features --kind rmap --canonical-gbr --data " + P("no-data") + " --out " + P("m.pt"),
+                     "--canonical-gbr applies to --kind normal only");
+  EXPECT_FALSE(fs::exists(P("m.pt")));
 }
 
 TEST_F(Cli, ShapeSilhouetteBaselineWritesOutputs) {

@@ -25,6 +25,7 @@ void RunTrainFeatures(const TrainFeatureArgs& a) {
   CheckOutputFile(a.out, a.force);
   FeatureTrainOptions o = a.o;
   o.gbr_augmentation = !a.no_gbr;
+  if (o.canonical_gbr_input && a.kind != "normal") throw CommandError("--canonical-gbr applies to --kind normal only");
   o.rotation_scale_augmentation = !a.no_rot_scale;
   o.checkpoint_dir = a.checkpoint_dir;
   const std::string bad = o.Check();
@@ -185,6 +186,7 @@ void RegisterTrainCommand(CLI::App& app) {
   sub->add_option("--crop", a->crop, "crop each view to its mask at this size like `reflpose match` (0 = as rendered)")->capture_default_str();
   sub->add_option("--save-at", a->o.save_at, "also keep model_step<N>.pt snapshots in --checkpoint-dir at these steps")->delimiter(',');
   sub->add_flag("--no-gbr-aug", a->no_gbr, "disable GBR augmentation (the paper's ablation)");
+  sub->add_flag("--canonical-gbr", a->o.canonical_gbr_input, "--kind normal: the net sees every input at its canonical GBR (core/gbr.h CanonicalGbr; recorded in the model, applied by every user of it)");
   sub->add_flag("--no-rot-scale-aug", a->no_rot_scale, "disable in-plane rotation and scale augmentation");
   sub->add_flag("--force", a->force, "overwrite --out");
   sub->callback([a]() { RunTrainFeatures(*a); });

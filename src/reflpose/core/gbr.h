@@ -4,6 +4,7 @@
 
 #include <random>
 
+#include "reflpose/core/image.h"
 #include "reflpose/core/types.h"
 
 namespace reflpose {
@@ -40,6 +41,17 @@ Vec3 GbrUndistort(const Vec3& n_distorted, const Gbr& g);
 inline double GbrDistortDepth(double d, double u, double v, const Gbr& g) {
   return g.lambda * d + g.mu * u + g.nu * v;
 }
+
+// The GBR that brings a normal map to its canonical form, the same for every GBR of it.
+// A GBR maps the slopes (a, b) = (nx / nz, ny / nz) to (lambda a - mu, lambda b - nu): one
+// scale and one offset per slope, so the medians of a and b over the mask move with the
+// offsets and their median absolute deviations with the scale. The returned g makes
+// GbrDistort(n, g) have zero median slopes and a mean MAD of `spread` (exactly, for any GBR of
+// the input and the same mask). Pixels where mask > 0.5 and nz < -1e-6 (facing the camera) count; throws
+// std::invalid_argument when fewer than 16 do, or when their slopes have no spread.
+Gbr CanonicalGbr(const Image& normals, const Image& mask, double spread = 0.5);
+// normals (3 channels) with GbrDistort(n, g) where mask > 0.5 (zero-length normals left alone).
+Image DistortNormalMap(const Image& normals, const Image& mask, const Gbr& g);
 
 // Combined transform G21 = G1^-T R21 G2^T, so that n1' ~ G21 n2'.
 template <typename T>

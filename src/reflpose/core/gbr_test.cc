@@ -80,5 +80,65 @@ TEST(Gbr, RandomGbrIsSeededAndHasTheAugmentationSpread) {
   EXPECT_NEAR(std::sqrt(s_ll2 / n), 0.25, 0.01);
 }
 
+// A hemisphere-like bump of normals (n_z < 0 faces the camera) inside a disc mask.
+void BumpNormals(int size, Image* normals, Image* mask) {
+  *normals = Image(size, size, 3);
+  *mask = Image(size, size, 1);
+  const double c = 0.5 * size, r = 0.45 * size;
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      const double u = (x + 0.5 - c) / r, v = (y + 0.5 - c) / r;
+      if (u * u + v * v >= 0.95) continue;
+      // depth z = 0.6 * (u^2 + v^2) + 0.3 u v; n ~ (dz/du, dz/dv, -1) with the camera at -z.
+      const Vec3 n = Vec3(1.2 * u + 0.3 * v, 1.2 * v + 0.3 * u, -1.0).normalized();
+      mask->at(x, y) = 1.0f;
+      for (int k = 0; k < 3; ++k) normals->at(x, y, k) = static_cast<float>(n[k]);
+    }
+}
+
+TEST(Gbr, CanonicalGbrGivesTheSameNormalMapForEveryGbrOfIt) {
+  Image n, m;
+  BumpNormals(64, &n, &m);
+  const Image canon = DistortNormalMap(n, m, CanonicalGbr(n, m));
+  std::mt19937_64 rng(3);
+  for (int trial = 0; trial < 5; ++trial) {
+    const Gbr g = RandomGbr(rng);
+    const Image d = DistortNormalMap(n, m, g);
+    double moved = 0.0, worst = 0.0;
+    const Image dc = DistortNormalMap(d, m, CanonicalGbr(d, m));
+    for (size_t i = 0; i < n.data.size(); ++i) {
+      moved = std::max(moved, std::abs(double(d.data[i]) - n.data[i]));
+      worst = std::max(worst, std::abs(double(dc.data[i]) - canon.data[i]));
+    }
+    EXPECT_GT(moved, 0.05) << "trial " << trial;  // the GBR did change the map
+    EXPECT_LT(worst, 1e-4) << "trial " << trial;
+  }
+  // The canonical map has zero median slopes and the requested mean MAD: canonical again is the identity.
+  const Gbr id = CanonicalGbr(canon, m);
+  EXPECT_NEAR(id.lambda, 1.0, 1e-4);
+  EXPECT_NEAR(id.mu, 0.0, 1e-4);
+  EXPECT_NEAR(id.nu, 0.0, 1e-4);
+  // Background pixels stay zero.
+  EXPECT_EQ(canon.at(0, 0, 2), 0.0f);
+}
+
+TEST(Gbr, CanonicalGbrRefusesMapsWithoutCameraFacingNormalsOrSlopes) {
+  Image n, m;
+  BumpNormals(32, &n, &m);
+  Image flipped = n;
+  for (size_t i = 2; i < flipped.data.size(); i += 3) flipped.data[i] = -flipped.data[i];  // n_z > 0
+  EXPECT_THROW(CanonicalGbr(flipped, m), std::invalid_argument);
+  Image plane = n;
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x)
+      if (m.at(x, y) > 0.5f) {
+        plane.at(x, y, 0) = 0.0f;
+        plane.at(x, y, 1) = 0.0f;
+        plane.at(x, y, 2) = -1.0f;
+      }
+  EXPECT_THROW(CanonicalGbr(plane, m), std::invalid_argument);
+  EXPECT_THROW(CanonicalGbr(n, Image(16, 16, 1)), std::invalid_argument);  // size mismatch
+}
+
 }  // namespace
 }  // namespace reflpose

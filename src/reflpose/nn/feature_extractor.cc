@@ -3,6 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "reflpose/core/gbr.h"
 #include "reflpose/nn/feature_net.h"
 
 namespace reflpose {
@@ -12,8 +13,19 @@ class TorchFeatureExtractor : public FeatureExtractor {
  public:
   TorchFeatureExtractor(FeatureNet net, int threads) : net_(std::move(net)), threads_(threads) {}
 
-  FeatureMatrix Extract(const Image& input, const Image& mask, FeatureMatrix* pixels) override {
+  FeatureMatrix Extract(const Image& given, const Image& mask, FeatureMatrix* pixels) override {
     const int c = net_->options().in_channels;
+    Image canonical;
+    if (net_->options().canonical_gbr_input) {  // the model was trained on canonical-GBR inputs
+      if (given.channels != 3 || mask.width != given.width || mask.height != given.height)
+        throw std::runtime_error("feature input: a canonical-GBR model needs a 3-channel normal map and a mask of its size");
+      try {
+        canonical = DistortNormalMap(given, mask, CanonicalGbr(given, mask));
+      } catch (const std::invalid_argument& e) {
+        throw std::runtime_error(std::string("normal features: ") + e.what());
+      }
+    }
+    const Image& input = canonical.empty() ? given : canonical;
     if (input.channels < c) throw std::runtime_error("feature input has fewer channels than the model expects");
     if (input.width % 8 || input.height % 8) throw std::runtime_error("feature input size must be divisible by 8");
     if (mask.width != input.width || mask.height != input.height) throw std::runtime_error("feature input and mask sizes differ");

@@ -82,6 +82,7 @@ void SaveFeatureNet(FeatureNet& net, const std::string& path) {
   const FeatureNetOptions& o = net->options();
   nlohmann::json j = {{"in_channels", o.in_channels}, {"out_channels", o.out_channels},
                       {"widths", o.widths}, {"mid_channels", o.mid_channels}};
+  if (o.canonical_gbr_input) j["canonical_gbr_input"] = true;  // absent = false (older models)
   std::ofstream(path + ".json") << j.dump(1) << "\n";
 }
 
@@ -92,6 +93,9 @@ FeatureNet LoadFeatureNet(const std::string& path) {
     o.out_channels = j.at("out_channels");
     o.widths = j.at("widths").get<std::vector<int>>();
     o.mid_channels = j.at("mid_channels");
+    o.canonical_gbr_input = j.value("canonical_gbr_input", false);
+    if (o.canonical_gbr_input && o.in_channels != 3)
+      throw std::runtime_error("canonical_gbr_input needs a 3-channel (normal-map) model");
     return o;
   });
 }

@@ -19,6 +19,9 @@ struct FeatureNetOptions {
   int out_channels = 36;                     // descriptor dimension D
   std::vector<int> widths = {16, 32, 64, 128};  // per level (levels - 1 poolings)
   int mid_channels = 32;                     // output of the first UNet
+  // The normal-map input is brought to its canonical GBR (core/gbr.h CanonicalGbr) before the
+  // net sees it, in training and by every user of the model (FeatureExtractor::Extract).
+  bool canonical_gbr_input = false;
   std::string Check() const;
 };
 

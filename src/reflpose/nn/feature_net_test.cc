@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "reflpose/core/gbr.h"
 #include "reflpose/nn/feature_extractor.h"
 #include "reflpose/nn/contrastive.h"
 #include "reflpose/nn/feature_training.h"
@@ -67,6 +68,63 @@ TEST(FeatureExtractor, ScaleAveragingKeepsShapeAndUnitNorm) {
   EXPECT_GT((f3 - f1).norm(), 1e-3);  // the extra scales change the features
   EXPECT_THROW(ex->SetScales({0.1}), std::runtime_error);
   EXPECT_THROW(ex->Extract(Image(64, 64, 3), mask, &px), std::runtime_error);  // too few channels
+  std::filesystem::remove(path);
+  std::filesystem::remove(path + ".json");
+}
+
+TEST(FeatureExtractor, CanonicalGbrModelGivesTheSameFeaturesForEveryGbrOfItsInput) {
+  const std::string path = (std::filesystem::temp_directory_path() / "reflpose_extractor_canon.pt").string();
+  torch::manual_seed(5);
+  FeatureNetOptions o;
+  o.canonical_gbr_input = true;
+  FeatureNet net(o);
+  // BatchNorm running statistics from random inputs, so that the untrained net's output
+  // depends on its input (with the initial statistics it is nearly constant).
+  auto calibrate = [](FeatureNet& f) {
+    torch::NoGradGuard ng;
+    f->train();
+    torch::manual_seed(6);
+    for (int i = 0; i < 40; ++i) f->forward(torch::randn({2, 3, 64, 64}));
+    f->eval();
+  };
+  calibrate(net);
+  SaveFeatureNet(net, path);
+  FeatureNet back = LoadFeatureNet(path);
+  EXPECT_TRUE(back->options().canonical_gbr_input);  // the sidecar keeps it
+  auto ex = FeatureExtractor::Load(path, 1);
+  Image n(64, 64, 3), mask(64, 64, 1);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const double u = (x + 0.5 - 32) / 28, v = (y + 0.5 - 32) / 28;
+      if (u * u + v * v >= 0.9) continue;
+      const double z = std::sqrt(1.0 - u * u - v * v);
+      const double len = std::sqrt(u * u + v * v + z * z);
+      mask.at(x, y) = 1.0f;
+      n.at(x, y, 0) = static_cast<float>(u / len);
+      n.at(x, y, 1) = static_cast<float>(v / len);
+      n.at(x, y, 2) = static_cast<float>(-z / len);
+    }
+  FeatureMatrix px;
+  const FeatureMatrix f = ex->Extract(n, mask, &px);
+  Gbr g;
+  g.mu = 0.4;
+  g.nu = -0.3;
+  g.lambda = 1.6;
+  const Image d = DistortNormalMap(n, mask, g);
+  const FeatureMatrix fd = ex->Extract(d, mask, &px);
+  EXPECT_LT((f - fd).cwiseAbs().maxCoeff(), 1e-3);
+  // The same weights without the canonical step see the distortion.
+  FeatureNetOptions plain;
+  torch::manual_seed(5);
+  FeatureNet net2(plain);
+  calibrate(net2);
+  SaveFeatureNet(net2, path);
+  auto ex2 = FeatureExtractor::Load(path, 1);
+  EXPECT_GT((ex2->Extract(n, mask, &px) - ex2->Extract(d, mask, &px)).cwiseAbs().maxCoeff(), 1e-2);
+  // A normal map whose normals all face away is refused with a one-line error.
+  Image away = n;
+  for (size_t i = 2; i < away.data.size(); i += 3) away.data[i] = -away.data[i];
+  EXPECT_THROW(ex->Extract(away, mask, &px), std::runtime_error);
   std::filesystem::remove(path);
   std::filesystem::remove(path + ".json");
 }

@@ -1,6 +1,7 @@
 #include "reflpose/nn/feature_training.h"
 
 #include "reflpose/nn/contrastive.h"
+#include "reflpose/core/gbr.h"
 
 #include <atomic>
 #include <chrono>
@@ -115,6 +116,17 @@ torch::Tensor MaskAt(const torch::Tensor& m, const torch::Tensor& uv) {
   return inside & (m[0].index({y, x}) > 0.5);
 }
 
+// The network input at its canonical GBR (core/gbr.h CanonicalGbr); undefined when too few
+// masked normals face the camera.
+torch::Tensor CanonicalInput(const torch::Tensor& n, const torch::Tensor& m) {
+  const Image ni = TensorToImage(n), mi = TensorToImage(m);
+  try {
+    return ImageToTensor(DistortNormalMap(ni, mi, CanonicalGbr(ni, mi)), 3);
+  } catch (const std::invalid_argument&) {
+    return torch::Tensor();
+  }
+}
+
 struct Sample {
   torch::Tensor in1, in2;    // 3xHxW network inputs
   torch::Tensor uv1, uv2;    // K x 2
@@ -136,6 +148,11 @@ Sample MakeSample(const PairTensors& p, std::mt19937_64& rng, const FeatureTrain
     ApplyWarp(w2, &n2, &m2);
     uv1 = WarpPoints(w1, uv1, cx, cy);
     uv2 = WarpPoints(w2, uv2, cx, cy);
+  }
+  if (o.canonical_gbr_input) {
+    n1 = CanonicalInput(n1, m1);
+    n2 = CanonicalInput(n2, m2);
+    if (!n1.defined() || !n2.defined()) return s;
   }
   torch::Tensor ok = (MaskAt(m1, uv1) & MaskAt(m2, uv2)).nonzero().view(-1);
   if (ok.numel() < 16) return s;
@@ -229,11 +246,17 @@ double PrecisionAt3px(FeatureNet& net, const std::vector<PairTensors>& pairs, co
     std::mt19937_64 rng(Mix(seed, i));
     FeatureTrainOptions vo = o;
     vo.normal_noise_deg = distort ? 3.0 : 0.0;
+    vo.canonical_gbr_input = net->options().canonical_gbr_input;
     Sample s = MakeSample(pairs[i], rng, vo, /*augment=*/false, 200);
     if (!s.in1.defined()) continue;
     if (distort) {  // the acceptance condition: random GBR on both views, 3 deg noise
       s.in1 = Distort(pairs[i].n1, pairs[i].m1, rng, vo, true);
       s.in2 = Distort(pairs[i].n2, pairs[i].m2, rng, vo, true);
+      if (vo.canonical_gbr_input) {
+        s.in1 = CanonicalInput(s.in1, pairs[i].m1);
+        s.in2 = CanonicalInput(s.in2, pairs[i].m2);
+        if (!s.in1.defined() || !s.in2.defined()) continue;
+      }
     }
     CountNearestHits(net, s.in1, s.in2, pairs[i].m2, s.uv1, s.uv2, 3.0, &good, &total);
   }
@@ -273,6 +296,7 @@ FeatureTrainReport TrainLoop(int in_channels, const std::function<Sample(std::mt
   namespace fs = std::filesystem;
   FeatureNetOptions no;
   no.in_channels = in_channels;
+  no.canonical_gbr_input = o.canonical_gbr_input;
   FeatureNet net(no);
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(o.learning_rate));
   int step = checkpoint::Resume(o.checkpoint_dir, net, opt, log);

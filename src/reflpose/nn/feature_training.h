@@ -54,6 +54,9 @@ struct FeatureTrainOptions {
   // judged by. 0 = every other correspondence is a negative (the plain InfoNCE).
   double negative_exclusion_px = 0.0;
   bool gbr_augmentation = true;      // distort each view's normals by a random GBR
+  // Normal kind: every network input (after augmentation) is brought to its canonical GBR
+  // (core/gbr.h CanonicalGbr), and the saved model says so (FeatureNetOptions).
+  bool canonical_gbr_input = false;
   double gbr_sigma = 0.5;            // mu, nu ~ gbr_sigma N(0, 1)
   double log_lambda_sigma = 0.5;     // lambda = exp(log_lambda_sigma N(0, 1))
   bool rotation_scale_augmentation = true;  // random in-plane rotation and scale per view

@@ -172,50 +172,68 @@ void EstimateTwoViewRms(const Image& normals1, const Image& image1, const Image&
   *rm2 = EstimateRm(StackRows(n1in2, normals2), im, mk, o);
 }
 
-RmRotationSearchResult RmRotationFromImages(const Image& image1_in, const Image& mask1, const Image& image2_in,
-                                            const Image& mask2, const EstimateOptions& o, const RmRotationSearchOptions& search) {
+namespace {
+
+// The steps EstimatePose and RmRotationFromImages share: options and inputs checked, one
+// intensity scale for both views, then each view's single-view estimate (not integrated).
+struct SingleViewPair {
+  double intensity_scale = 1.0;
+  SingleViewResult view1, view2;
+  double time_s = 0.0;
+};
+
+SingleViewPair RunSingleViews(const Image& image1_in, const Image& mask1, const Image& image2_in, const Image& mask2,
+                              const EstimateOptions& o, const std::function<void(const std::string&)>& say) {
   const std::string bad = o.Check();
   if (!bad.empty()) throw std::invalid_argument("invalid estimate options: " + bad);
   ValidateViewInput(ViewInput{image1_in, mask1, {}}, "view 1", o.single_view.min_mask_pixels, false);
   ValidateViewInput(ViewInput{image2_in, mask2, {}}, "view 2", o.single_view.min_mask_pixels, false);
-  const double scale = o.normalize_intensity ? CommonIntensityScale(image1_in, mask1, image2_in, mask2) : 1.0;
+  SingleViewPair p;
+  p.intensity_scale = o.normalize_intensity ? CommonIntensityScale(image1_in, mask1, image2_in, mask2) : 1.0;
+  const auto t = std::chrono::steady_clock::now();
   SingleViewOptions sv = o.single_view;
-  sv.integrate = false;
+  sv.integrate = false;  // EstimatePose integrates once, from the final normals
   sv.threads = o.threads;
-  const SingleViewResult v1 = EstimateSingleView(Scaled(image1_in, scale), mask1, sv);
-  const SingleViewResult v2 = EstimateSingleView(Scaled(image2_in, scale), mask2, sv);
-  const RmGrid rm1 = EstimateRm(v1.normals, v1.input.image, v1.input.mask, o.matcher.rm);
-  const RmGrid rm2 = EstimateRm(v2.normals, v2.input.image, v2.input.mask, o.matcher.rm);
+  auto tell = [&](const std::string& s) {
+    if (say) say(s);
+  };
+  tell("single view: view 1");
+  p.view1 = EstimateSingleView(Scaled(image1_in, p.intensity_scale), mask1, sv);
+  tell("single view: view 2");
+  p.view2 = EstimateSingleView(Scaled(image2_in, p.intensity_scale), mask2, sv);
+  p.time_s = Since(t);
+  char line[256];
+  std::snprintf(line, sizeof line, "single view: done in %.2f s", p.time_s);
+  tell(line);
+  return p;
+}
+
+}  // namespace
+
+RmRotationSearchResult RmRotationFromImages(const Image& image1_in, const Image& mask1, const Image& image2_in,
+                                            const Image& mask2, const EstimateOptions& o, const RmRotationSearchOptions& search) {
+  const SingleViewPair v = RunSingleViews(image1_in, mask1, image2_in, mask2, o, nullptr);
+  const RmGrid rm1 = EstimateRm(v.view1.normals, v.view1.input.image, v.view1.input.mask, o.matcher.rm);
+  const RmGrid rm2 = EstimateRm(v.view2.normals, v.view2.input.image, v.view2.input.mask, o.matcher.rm);
   return SearchRmRotation(rm1, rm2, o.matcher.rm_align, search);
 }
 
 EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Image& image2_in, const Image& mask2,
                             const EstimateOptions& o, const std::function<void(const std::string&)>& progress) {
-  const std::string bad = o.Check();
-  if (!bad.empty()) throw std::invalid_argument("invalid estimate options: " + bad);
   auto say = [&](const std::string& s) {
     if (progress) progress(s);
   };
   const auto t_total = std::chrono::steady_clock::now();
-  ValidateViewInput(ViewInput{image1_in, mask1, {}}, "view 1", o.single_view.min_mask_pixels, false);
-  ValidateViewInput(ViewInput{image2_in, mask2, {}}, "view 2", o.single_view.min_mask_pixels, false);
   EstimateResult res;
-  res.intensity_scale = o.normalize_intensity ? CommonIntensityScale(image1_in, mask1, image2_in, mask2) : 1.0;
-  const Image image1 = Scaled(image1_in, res.intensity_scale), image2 = Scaled(image2_in, res.intensity_scale);
-
-  // Single view.
-  auto t = std::chrono::steady_clock::now();
-  SingleViewOptions sv = o.single_view;
-  sv.integrate = false;  // integrated once, from the final normals
-  sv.threads = o.threads;
-  say("single view: view 1");
-  res.view1 = EstimateSingleView(image1, mask1, sv);
-  say("single view: view 2");
-  res.view2 = EstimateSingleView(image2, mask2, sv);
-  res.time_single_view_s = Since(t);
+  {
+    SingleViewPair v = RunSingleViews(image1_in, mask1, image2_in, mask2, o, say);
+    res.intensity_scale = v.intensity_scale;
+    res.view1 = std::move(v.view1);
+    res.view2 = std::move(v.view2);
+    res.time_single_view_s = v.time_s;
+  }
   char line[256];
-  std::snprintf(line, sizeof line, "single view: done in %.2f s", res.time_single_view_s);
-  say(line);
+  auto t = std::chrono::steady_clock::now();
 
   ViewInput c1{res.view1.input.image, res.view1.input.mask, res.view1.normals};
   ViewInput c2{res.view2.input.image, res.view2.input.mask, res.view2.normals};

@@ -11,6 +11,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "reflpose/core/gbr.h"
 #include "reflpose/core/rm_layout.h"
 #include "reflpose/core/rotation.h"
 #include "reflpose/nn/feature_extractor.h"
@@ -377,8 +378,11 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
       o.normal_extractor ? o.normal_extractor : std::shared_ptr<FeatureExtractor>(FeatureExtractor::Load(o.normal_model, o.threads));
   extractor->SetScales(o.normal_scales);
   FeatureMatrix P1, P2;
-  const FeatureMatrix F1 = extractor->Extract(c1.normals, c1.mask, &P1);
-  const FeatureMatrix F2 = extractor->Extract(c2.normals, c2.mask, &P2);
+  auto feature_input = [&](const Image& normals, const Image& mask) {
+    return o.canonical_gbr_features ? DistortNormalMap(normals, mask, CanonicalGbr(normals, mask)) : normals;
+  };
+  const FeatureMatrix F1 = extractor->Extract(feature_input(c1.normals, c1.mask), c1.mask, &P1);
+  const FeatureMatrix F2 = extractor->Extract(feature_input(c2.normals, c2.mask), c2.mask, &P2);
   r.time_features_s = Since(t);
 
   t = std::chrono::steady_clock::now();
@@ -436,7 +440,7 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     auto tk = std::chrono::steady_clock::now();
     const WarpedView w = WarpViewLinear(c2.normals, c2.mask, D2, A, o.work_size, o.margin);
     FeatureMatrix Pw;
-    const FeatureMatrix Fw = extractor->Extract(w.normals, w.mask, &Pw);
+    const FeatureMatrix Fw = extractor->Extract(feature_input(w.normals, w.mask), w.mask, &Pw);
     r.time_features_s += Since(tk);
     tk = std::chrono::steady_clock::now();
     FeatureMatrix Ps = Pw;  // the source position of every warped pixel

@@ -90,6 +90,10 @@ struct MatchPipelineOptions {
   // dense_step1: the solver (SolverStart) starts from the dense rows instead of the matched rows.
   bool dense_rows_for_solver = false;
   std::vector<double> normal_scales = {1.0};  // test-time scale averaging of normal features
+  // The normal-map extractor sees each crop's normals brought to their canonical GBR
+  // (core/gbr.h CanonicalGbr) instead of the given ones; rows, RMs and step 1 keep the given
+  // normals. Set from the model's sidecar ("canonical_gbr_input") or by hand.
+  bool canonical_gbr_features = false;
   // A second step-1 candidate (opt-in; align matcher): step 1 again on the normal-map rows
   // outside the first model's hard inliers (sequential RANSAC); the dense step and the RM
   // alignment run from each model, and the answer whose refinement objective is larger is kept.
