@@ -20,6 +20,7 @@ struct EstimateCliArgs {
   bool guided = false, no_refine_align = false, step1_depth = false, second_step1 = false;
   int warp_rounds = 0;
   bool warp_keep_unwarped = false;
+  double canonical_prior = RmAlignOptions{}.canonical_prior_weight;
   bool dense_step1 = EstimateOptions{}.matcher.dense_step1;
   EstimateCliArgs();
 };

@@ -666,6 +666,19 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         in.t_pixel_px = o.align_solver.step1.pixel_threshold_px;
         in.t_normal_rad = DegToRad(o.align_solver.step1.normal_threshold_deg);
         in.t_depth_px = o.align_solver.step1.depth_threshold_px;
+        if (align_options.canonical_prior_weight > 0.0) {
+          // Each view's distortion as its canonical GBR C estimates it: G = C^-1 (core/gbr.h).
+          auto estimate = [](const Image& n, const Image& m, const char* view) {
+            try {
+              const Gbr c = CanonicalGbr(n, m);
+              return Gbr{-c.mu / c.lambda, -c.nu / c.lambda, 1.0 / c.lambda};
+            } catch (const std::invalid_argument& e) {
+              throw std::invalid_argument(std::string(view) + " normal map: " + e.what());
+            }
+          };
+          in.prior_g1 = estimate(c1.normals, c1.mask, "view 1");
+          in.prior_g2 = estimate(c2.normals, c2.mask, "view 2");
+        }
         Step1Model refined;
         const double eta0 = r.align.eta;
         ts = std::chrono::steady_clock::now();

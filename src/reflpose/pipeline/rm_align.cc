@@ -473,7 +473,16 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
     if (rm <= -1.0) return -5.0;
     Step1Model m;
     if (!ModelOfTransfer(R, g1, g2, rows, &m)) return -5.0;
-    return rm + o.refine_pixel_weight * ScoreStep1(rows, m, in.t_pixel_px, in.t_normal_rad, nullptr, in.t_depth_px);
+    double prior = 0.0;
+    if (o.canonical_prior_weight > 0.0 && in.prior_g1 && in.prior_g2) {
+      auto dev = [&](const Gbr& g, const Gbr& c) {
+        const double a = (g.mu - c.mu) / o.canonical_prior_sigma_mu_nu, b = (g.nu - c.nu) / o.canonical_prior_sigma_mu_nu;
+        const double l = std::log(g.lambda / c.lambda) / o.canonical_prior_sigma_log_lambda;
+        return a * a + b * b + l * l;
+      };
+      prior = -0.5 * o.canonical_prior_weight * (dev(g1, *in.prior_g1) + dev(g2, *in.prior_g2));
+    }
+    return rm + prior + o.refine_pixel_weight * ScoreStep1(rows, m, in.t_pixel_px, in.t_normal_rad, nullptr, in.t_depth_px);
   };
   // Starts: the best local maxima of the coarse sweep, at least 10 deg apart.
   const int nc = static_cast<int>(sweep.sweep.size());

@@ -76,6 +76,14 @@ struct RmAlignOptions {
   int refine_rows = 300;         // pixel + 3D rows scored during the search (an even subsample)
   double refine_pixel_weight = 3.0;  // weight of the pixel + 3D score against the RM score (1 before step 1 had depth)
   std::vector<double> refine_identity_etas_deg = {-50, -30, -15, 15, 30, 50};  // more starts: G1 = G2 = I at step 1's (phi, theta)
+  // > 0: the refinement's objective gets - w x 0.5 x the squared deviation of both GBRs from
+  // RmRefineInput's prior_g1, prior_g2 (the matcher sets them to each view's distortion as its
+  // canonical GBR estimates it: core/gbr.h CanonicalGbr, G = C^-1), in units of
+  // canonical_prior_sigma_* (the spread of that estimate's error on the first 50 validation
+  // pairs). Default 0.03, chosen on those pairs (docs/matching.md, "Canonical-GBR prior"); 0 = off.
+  double canonical_prior_weight = 0.03;
+  double canonical_prior_sigma_mu_nu = 0.36;
+  double canonical_prior_sigma_log_lambda = 0.35;
   int max_corrs = 400;           // subsampling stride floor(pairs / max_corrs): all pairs when
                                  // fewer than 2 max_corrs, else max_corrs to 2 max_corrs rows
 };
@@ -128,6 +136,8 @@ struct RmRefineInput {
   double t_pixel_px = 5.0;
   double t_normal_rad = 0.349;
   double t_depth_px = 0.0;                // step 1's T_D (0: rows' depths ignored)
+  // Centres of the canonical_prior_weight prior (both or none).
+  std::optional<Gbr> prior_g1, prior_g2;
 };
 
 // Refines the sweep's answer: from each of the refine_starts best local maxima of

@@ -300,6 +300,25 @@ TEST(RmAlign, RefinementRepairsAWrongStepOneModel) {
   Step1Model again;
   const RmAlignResult r2 = RefineRmAlignment(m, sweep, rm1, rm2, in, o, &again);
   EXPECT_TRUE(r2.R21 == r.R21);
+  // The canonical-GBR prior: without centres it does nothing, whatever its weight; centred on
+  // GBRs far from the truth and made strong, it pulls the refined GBRs toward its centres.
+  RmAlignOptions strong = o;
+  strong.canonical_prior_weight = 5.0;
+  EXPECT_TRUE(RefineRmAlignment(m, sweep, rm1, rm2, in, strong, &again).R21 == r.R21);
+  RmRefineInput pulled = in;
+  Gbr far1 = set.g1, far2 = set.g2;
+  far1.lambda *= 2.5;
+  far2.lambda *= 2.5;
+  far1.mu += 0.8;
+  pulled.prior_g1 = far1;
+  pulled.prior_g2 = far2;
+  const RmAlignResult p = RefineRmAlignment(m, sweep, rm1, rm2, pulled, strong, &again);
+  ASSERT_TRUE(p.refined);
+  auto dist = [](const Gbr& a, const Gbr& b) {
+    return std::hypot(a.mu - b.mu, a.nu - b.nu, std::log(a.lambda / b.lambda));
+  };
+  EXPECT_LT(dist(p.g1, far1), 0.5 * dist(r.g1, far1)) << "prior-free " << dist(r.g1, far1) << ", pulled " << dist(p.g1, far1);
+  EXPECT_LT(dist(p.g2, far2), 0.5 * dist(r.g2, far2)) << "prior-free " << dist(r.g2, far2) << ", pulled " << dist(p.g2, far2);
 }
 
 TEST(RmRotationSearch, FindsTheRotationOfTwoMirrorSpheresFromTheirRmsAlone) {
