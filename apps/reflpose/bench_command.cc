@@ -144,6 +144,8 @@ struct BenchMatchArgs {
   double spread_fraction = 0.95, noise = 3.0, ratio = 0.9, guided_pixel = 0.0, guided_normal = 0.0, refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
   std::vector<double> refine_etas = RmAlignOptions{}.refine_identity_etas_deg;
   double canonical_prior = RmAlignOptions{}.canonical_prior_weight;
+  double canonical_sigma_mu_nu = RmAlignOptions{}.canonical_prior_sigma_mu_nu;
+  double canonical_sigma_lambda = RmAlignOptions{}.canonical_prior_sigma_log_lambda;
   int refine_starts = RmAlignOptions{}.refine_starts, refine_evals = RmAlignOptions{}.refine_max_evals,
       refine_restarts = RmAlignOptions{}.refine_restarts, refine_texels = RmAlignOptions{}.refine_texels,
       refine_rows = RmAlignOptions{}.refine_rows, refine_screen_evals = RmAlignOptions{}.refine_screen_evals,
@@ -277,6 +279,8 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.rm_align.refine_pixel_weight = a.refine_pixel_weight;
   o.matcher.rm_align.refine_identity_etas_deg = a.refine_etas;
   o.matcher.rm_align.canonical_prior_weight = a.canonical_prior;
+  o.matcher.rm_align.canonical_prior_sigma_mu_nu = a.canonical_sigma_mu_nu;
+  o.matcher.rm_align.canonical_prior_sigma_log_lambda = a.canonical_sigma_lambda;
   o.matcher.rm_align.refine_starts = a.refine_starts;
   o.matcher.rm_align.refine_max_evals = a.refine_evals;
   o.matcher.rm_align.refine_restarts = a.refine_restarts;
@@ -670,6 +674,8 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_flag("--no-refine-align", m->no_refine_align, "align matcher: the eta sweep alone, without refining all nine parameters (RM agreement + step 1's pixel + 3D score)");
   ms->add_option("--refine-pixel-weight", m->refine_pixel_weight, "align refinement: weight of step 1's pixel + 3D score")->capture_default_str();
   ms->add_option("--refine-etas", m->refine_etas, "align refinement: etas [deg] of the undistorted starts at step 1's (phi, theta)")->delimiter(',')->capture_default_str();
+  ms->add_option("--canonical-sigma-mu-nu", m->canonical_sigma_mu_nu, "canonical prior: spread of the mu, nu estimates")->check(kPositive)->capture_default_str();
+  ms->add_option("--canonical-sigma-lambda", m->canonical_sigma_lambda, "canonical prior: spread of the log lambda estimates")->check(kPositive)->capture_default_str();
   ms->add_option("--canonical-prior", m->canonical_prior, "align refinement: weight of a Gaussian prior centring both GBRs on each view's canonical-GBR estimate (0 = off)")->check(kNonNegative)->capture_default_str();
   ms->add_option("--refine-starts", m->refine_starts, "align refinement: sweep maxima refined")->check(kNonNegative)->capture_default_str();
   ms->add_option("--refine-evals", m->refine_evals, "align refinement: Nelder-Mead evaluations per start (half per restart)")->check(kPositive)->capture_default_str();
