@@ -17,9 +17,7 @@ class TorchFeatureExtractor : public FeatureExtractor {
     const int c = net_->options().in_channels;
     Image canonical;
     if (net_->options().canonical_gbr_input) {  // the model was trained on canonical-GBR inputs
-      if (given.channels != 3 || mask.width != given.width || mask.height != given.height)
-        throw std::runtime_error("feature input: a canonical-GBR model needs a 3-channel normal map and a mask of its size");
-      try {
+      try {  // CanonicalGbr checks the channels and sizes
         canonical = DistortNormalMap(given, mask, CanonicalGbr(given, mask));
       } catch (const std::invalid_argument& e) {
         throw std::runtime_error(std::string("normal features: ") + e.what());

@@ -246,13 +246,14 @@ double PrecisionAt3px(FeatureNet& net, const std::vector<PairTensors>& pairs, co
     std::mt19937_64 rng(Mix(seed, i));
     FeatureTrainOptions vo = o;
     vo.normal_noise_deg = distort ? 3.0 : 0.0;
-    vo.canonical_gbr_input = net->options().canonical_gbr_input;
+    const bool canonical = net->options().canonical_gbr_input;
+    vo.canonical_gbr_input = canonical && !distort;  // distorted inputs are made (and canonicalised) below
     Sample s = MakeSample(pairs[i], rng, vo, /*augment=*/false, 200);
     if (!s.in1.defined()) continue;
     if (distort) {  // the acceptance condition: random GBR on both views, 3 deg noise
       s.in1 = Distort(pairs[i].n1, pairs[i].m1, rng, vo, true);
       s.in2 = Distort(pairs[i].n2, pairs[i].m2, rng, vo, true);
-      if (vo.canonical_gbr_input) {
+      if (canonical) {
         s.in1 = CanonicalInput(s.in1, pairs[i].m1);
         s.in2 = CanonicalInput(s.in2, pairs[i].m2);
         if (!s.in1.defined() || !s.in2.defined()) continue;
