@@ -146,6 +146,15 @@ struct BenchMatchArgs {
   double canonical_prior = RmAlignOptions{}.canonical_prior_weight;
   double canonical_sigma_mu_nu = RmAlignOptions{}.canonical_prior_sigma_mu_nu;
   double canonical_sigma_lambda = RmAlignOptions{}.canonical_prior_sigma_log_lambda;
+  int rotation_search_starts = RmAlignOptions{}.rotation_search_starts;
+  double silhouette_weight = RmAlignOptions{}.silhouette_weight, silhouette_sigma = RmAlignOptions{}.silhouette_sigma;
+  bool silhouette_retry = MatchPipelineOptions{}.silhouette_retry;
+  double silhouette_retry_threshold = MatchPipelineOptions{}.silhouette_retry_threshold;
+  int silhouette_retry_seeds = MatchPipelineOptions{}.silhouette_retry_seeds;
+  int silhouette_retry_warp_rounds = MatchPipelineOptions{}.silhouette_retry_warp_rounds;
+  double rotation_search_step = RmRotationSearchOptions{}.step_deg, rotation_search_eta_step = RmRotationSearchOptions{}.eta_step_deg;
+  double rotation_search_max_eta = RmRotationSearchOptions{}.max_eta_deg;
+  int rotation_search_texels = RmRotationSearchOptions{}.grid_texels;
   int refine_starts = RmAlignOptions{}.refine_starts, refine_evals = RmAlignOptions{}.refine_max_evals,
       refine_restarts = RmAlignOptions{}.refine_restarts, refine_texels = RmAlignOptions{}.refine_texels,
       refine_rows = RmAlignOptions{}.refine_rows, refine_screen_evals = RmAlignOptions{}.refine_screen_evals,
@@ -281,6 +290,17 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.rm_align.canonical_prior_weight = a.canonical_prior;
   o.matcher.rm_align.canonical_prior_sigma_mu_nu = a.canonical_sigma_mu_nu;
   o.matcher.rm_align.canonical_prior_sigma_log_lambda = a.canonical_sigma_lambda;
+  o.matcher.rm_align.rotation_search_starts = a.rotation_search_starts;
+  o.matcher.rm_align.silhouette_weight = a.silhouette_weight;
+  o.matcher.rm_align.silhouette_sigma = a.silhouette_sigma;
+  o.matcher.silhouette_retry = a.silhouette_retry;
+  o.matcher.silhouette_retry_threshold = a.silhouette_retry_threshold;
+  o.matcher.silhouette_retry_seeds = a.silhouette_retry_seeds;
+  o.matcher.silhouette_retry_warp_rounds = a.silhouette_retry_warp_rounds;
+  o.matcher.rotation_search.step_deg = a.rotation_search_step;
+  o.matcher.rotation_search.eta_step_deg = a.rotation_search_eta_step;
+  o.matcher.rotation_search.max_eta_deg = a.rotation_search_max_eta;
+  o.matcher.rotation_search.grid_texels = a.rotation_search_texels;
   o.matcher.rm_align.refine_starts = a.refine_starts;
   o.matcher.rm_align.refine_max_evals = a.refine_evals;
   o.matcher.rm_align.refine_restarts = a.refine_restarts;
@@ -335,7 +355,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     }
     nlohmann::json row = {{"pair", p.name}, {"matches", p.matches}, {"correct", p.correct}, {"precision", p.precision},
                           {"rm_matches", p.rm_matches}, {"rm_correct", p.rm_correct}, {"rm_precision", p.rm_precision}, {"material", p.material},
-                          {"align_score", p.align_score}, {"align_objective", p.align_objective}, {"align_mix_weight", p.align_mix_weight}, {"align_base_share", p.align_base_share},
+                          {"align_score", p.align_score}, {"align_objective", p.align_objective}, {"silhouette_mismatch", p.silhouette_mismatch}, {"silhouette_candidate", p.silhouette_candidate}, {"align_mix_weight", p.align_mix_weight}, {"align_base_share", p.align_base_share},
                           {"time_s", p.time_s}, {"time_features_s", p.time_features_s}, {"time_step1_s", p.time_step1_s},
                           {"time_sweep_s", p.time_sweep_s}, {"time_refine_s", p.time_refine_s}, {"match_note", p.match_note}};
     if (p.verified >= 0) {
@@ -627,7 +647,8 @@ void RunBenchPairs(const BenchPairsArgs& a) {
     j["rows"].push_back({{"pair", r.pair}, {"method", r.method}, {"ok", r.ok}, {"error_deg", r.ok ? nlohmann::json(r.error_deg) : nlohmann::json()},
                          {"message", r.message}, {"time_s", r.time_s}, {"matches", r.matches}, {"inliers", r.inliers},
                          {"reflection_matches", r.reflection_matches}, {"reflection_inliers", r.reflection_inliers},
-                         {"round_errors_deg", r.round_errors_deg}});
+                         {"round_errors_deg", r.round_errors_deg},
+                         {"silhouette_mismatch", r.silhouette_mismatch >= 0.0 ? nlohmann::json(r.silhouette_mismatch) : nlohmann::json(nullptr)}});
   }
   for (const PairsBenchSummary& s : sum) {
     j["summary"].push_back({{"method", s.method}, {"pairs", s.pairs}, {"failures", s.failures}, {"mean_deg", s.mean_deg},
@@ -677,6 +698,17 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--canonical-sigma-mu-nu", m->canonical_sigma_mu_nu, "canonical prior: spread of the mu, nu estimates")->check(kPositive)->capture_default_str();
   ms->add_option("--canonical-sigma-lambda", m->canonical_sigma_lambda, "canonical prior: spread of the log lambda estimates")->check(kPositive)->capture_default_str();
   ms->add_option("--canonical-prior", m->canonical_prior, "align refinement: weight of a Gaussian prior centring both GBRs on each view's canonical-GBR estimate (0 = off)")->check(kNonNegative)->capture_default_str();
+  ms->add_option("--silhouette-weight", m->silhouette_weight, "align refinement: weight of the silhouette-width term (view 1's mask width at phi against view 2's at theta; 0 = off)")->check(kNonNegative)->capture_default_str();
+  ms->add_flag("--silhouette-retry", m->silhouette_retry, "align matcher: retry answers whose silhouette widths disagree (other refinements and RANSAC seeds)");
+  ms->add_option("--silhouette-retry-threshold", m->silhouette_retry_threshold, "silhouette retry: largest relative width mismatch accepted")->check(kPositive)->capture_default_str();
+  ms->add_option("--silhouette-retry-seeds", m->silhouette_retry_seeds, "silhouette retry: other RANSAC seeds tried")->check(kNonNegative)->capture_default_str();
+  ms->add_option("--silhouette-retry-warp-rounds", m->silhouette_retry_warp_rounds, "silhouette retry: one more retry by warped matching with this many rounds (0 = none)")->check(kNonNegative)->capture_default_str();
+  ms->add_option("--silhouette-sigma", m->silhouette_sigma, "silhouette-width term: spread of the width difference, as a fraction of the mean width")->check(kPositive)->capture_default_str();
+  ms->add_option("--rotation-search-starts", m->rotation_search_starts, "align refinement: more starts from a grid search of R21 on the two RMs alone, GBRs at the canonical estimates (0 = off)")->check(kNonNegative)->capture_default_str();
+  ms->add_option("--rotation-search-step", m->rotation_search_step, "rotation-search starts: phi, theta grid step [deg]")->check(CLI::Range(1.0, 90.0))->capture_default_str();
+  ms->add_option("--rotation-search-eta-step", m->rotation_search_eta_step, "rotation-search starts: eta grid step [deg]")->check(CLI::Range(1.0, 90.0))->capture_default_str();
+  ms->add_option("--rotation-search-max-eta", m->rotation_search_max_eta, "rotation-search starts: largest eta of the grid [deg]")->check(CLI::Range(0.0, 180.0))->capture_default_str();
+  ms->add_option("--rotation-search-texels", m->rotation_search_texels, "rotation-search starts: RM1 texels scored per grid rotation")->check(CLI::Range(10, 100000))->capture_default_str();
   ms->add_option("--refine-starts", m->refine_starts, "align refinement: sweep maxima refined")->check(kNonNegative)->capture_default_str();
   ms->add_option("--refine-evals", m->refine_evals, "align refinement: Nelder-Mead evaluations per start (half per restart)")->check(kPositive)->capture_default_str();
   ms->add_option("--refine-restarts", m->refine_restarts, "align refinement: restarts per start while the score improves")->check(kNonNegative)->capture_default_str();

@@ -251,6 +251,11 @@ TEST_F(Cli, EstimateWritesEveryOutput) {
       for (int k = 0; k < 3; ++k) R(i, k) = j["R21"][i][k].get<double>();
     EXPECT_LT((R * R.transpose() - Mat3::Identity()).norm(), 1e-6);
     EXPECT_NEAR(R.determinant(), 1.0, 1e-6);
+    // The silhouette check: the masks do not touch the border, so it ran, and said so.
+    ASSERT_TRUE(j["silhouette_width_mismatch"].is_number()) << j.dump();
+    EXPECT_GE(j["silhouette_width_mismatch"].get<double>(), 0.0);
+    EXPECT_EQ(j["silhouette_check"].get<std::string>(), j["silhouette_width_mismatch"].get<double>() > 0.02 ? "fail" : "pass");
+    EXPECT_NE(r.out.find("silhouette check: the masks' widths along the rotation axis differ by"), std::string::npos) << r.out;
   }
   // Normal maps come back in the input frame and size.
   const Image n1 = ReadExr(P("est/view1_normal.exr"));

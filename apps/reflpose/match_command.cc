@@ -28,6 +28,7 @@ struct MatchArgs {
   bool dense_step1 = MatchPipelineOptions{}.dense_step1;
   bool warp_keep_unwarped = false;
   double canonical_prior = RmAlignOptions{}.canonical_prior_weight;
+  bool silhouette_retry = MatchPipelineOptions{}.silhouette_retry;
 };
 
 ViewInput ReadView(const std::string& image, const std::string& mask, const std::string& normal) {
@@ -54,6 +55,7 @@ void RunMatch(const MatchArgs& a) {
   o.warp2_step1_rounds = a.warp_rounds;
   o.warp2_keep_unwarped = a.warp_keep_unwarped;
   o.rm_align.canonical_prior_weight = a.canonical_prior;
+  o.silhouette_retry = a.silhouette_retry;
   o.rm_align.refine = !a.no_refine_align;
   o.integrate_depth = !a.no_step1_depth;
   if (a.no_step1_depth) o.align_solver.step1.depth_threshold_px = 0.0;
@@ -116,6 +118,7 @@ void RegisterMatchCommand(CLI::App& app) {
   sub->add_option("--warp-rounds", a->warp_rounds, "warped matching: view 2's surface warped by step 1's model, its features re-extracted and re-matched, step 1 again, this many rounds (0 = off; about 0.3 s per round; docs/matching.md \"Warped matching\")")->check(kNonNegative)->capture_default_str();
   sub->add_flag("--warp-keep-unwarped", a->warp_keep_unwarped, "--warp-rounds: also match without the warp and keep the answer whose RM refinement objective is larger (costs both; docs/matching.md \"Warped matching\")");
   sub->add_flag("--second-step1", a->second_step1, "align matcher: a second step-1 candidate from the rows outside the first's inliers, the answer with the larger refinement objective kept (about twice the time)");
+  sub->add_flag("--silhouette-retry", a->silhouette_retry, "retry an answer whose silhouette widths disagree (other RM refinements and RANSAC seeds; docs/matching.md \"Silhouette widths\")");
   sub->add_option("--canonical-prior", a->canonical_prior, "RM refinement: weight of a Gaussian prior that centres both views' GBRs on each view's canonical-GBR estimate of its distortion (0 = off; docs/matching.md \"Canonical-GBR prior\")")->check(kNonNegative)->capture_default_str();
   sub->add_flag("--no-refine-align", a->no_refine_align, "RM alignment by the eta sweep alone, without refining all nine parameters (faster)");
   sub->add_flag("--no-step1-depth", a->no_step1_depth,

@@ -1,7 +1,9 @@
 #include "reflpose/pipeline/estimate.h"
+#include "reflpose/shape/silhouette.h"
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <stdexcept>
 
@@ -400,6 +402,23 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
   } else {  // one view's samples each
     res.rm1 = EstimateRm(c1.normals, c1.image, c1.mask, mo.rm);
     res.rm2 = EstimateRm(c2.normals, c2.image, c2.mask, mo.rm);
+  }
+  auto touches_border = [](const Image& m) {
+    for (int y = 0; y < m.height; ++y)
+      for (int x = 0; x < m.width; ++x)
+        if ((x == 0 || y == 0 || x == m.width - 1 || y == m.height - 1) && m.at(x, y) > 0.5f) return true;
+    return false;
+  };
+  if (res.ok && mask1.channels == 1 && mask2.channels == 1 && !touches_border(mask1) && !touches_border(mask2)) {
+    const EulerZXZ e = RotationToEulerZXZ(res.R21);
+    res.silhouette_mismatch = WidthMismatch(MaskWidths(mask1), MaskWidths(mask2), e.phi, e.theta);
+    if (progress) {
+      char line[240];
+      std::snprintf(line, sizeof line, "silhouette check: the masks' widths along the rotation axis differ by %.1f%%%s",
+                    100.0 * res.silhouette_mismatch,
+                    res.silhouette_mismatch > kSilhouetteMismatchWarning ? " (more than 2%: the pose is likely wrong)" : "");
+      progress(line);
+    }
   }
   res.time_total_s = Since(t_total);
   return res;

@@ -64,6 +64,9 @@ struct EstimateRound {
   double time_consolidate_s = 0, time_rm_s = 0, time_match_s = 0, time_solve_s = 0;  // [s]
 };
 
+// EstimateResult::silhouette_mismatch above this is reported as a likely wrong pose.
+constexpr double kSilhouetteMismatchWarning = 0.02;
+
 struct EstimateResult {
   bool ok = false;                 // a pose was estimated (eta resolved)
   std::string message;             // why not, when !ok
@@ -77,6 +80,10 @@ struct EstimateResult {
   RmGrid rm1, rm2;                 // final RMs (reflection layout)
   MatchResult match;               // the final round's matches
   double intensity_scale = 1.0;    // the images were divided by this
+  // The final pose's silhouette check (shape/silhouette.h WidthMismatch of the input masks at the
+  // pose's phi, theta; orthographic views agree within about 1%, docs/matching.md "Silhouette
+  // widths"): -1 when there is no pose or a mask touches its image's border.
+  double silhouette_mismatch = -1.0;
   double time_single_view_s = 0, time_match_s = 0, time_solve_s = 0, time_joint_s = 0, time_total_s = 0;
 };
 

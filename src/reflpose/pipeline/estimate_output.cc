@@ -42,6 +42,9 @@ json EstimateToJson(const EstimateResult& r, const EstimateOptions& o) {
   j["method"] = o.use_rm ? (o.rounds > 0 ? "full" : "no-joint") : "no-rm";
   j["ok"] = r.ok;
   j["message"] = r.message;
+  // The silhouette check (docs/matching.md "Silhouette widths"): null when not computed.
+  j["silhouette_width_mismatch"] = r.silhouette_mismatch >= 0.0 ? json(r.silhouette_mismatch) : json(nullptr);
+  j["silhouette_check"] = r.silhouette_mismatch < 0.0 ? "not run" : (r.silhouette_mismatch > kSilhouetteMismatchWarning ? "fail" : "pass");
   const EulerZXZ e = RotationToEulerZXZ(r.R21);
   if (r.ok) {
     j["R21"] = Mat(r.R21);

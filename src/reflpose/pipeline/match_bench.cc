@@ -319,6 +319,8 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     if (r.align.ok) {
       p.align_score = r.align.correlation;
       p.align_objective = r.align.objective;
+      p.silhouette_mismatch = r.silhouette_mismatch;
+      p.silhouette_candidate = r.silhouette_candidate;
       p.align_mix_weight = r.align.mix_weight;
       p.align_base_share = r.align.base_share;
     }

@@ -99,6 +99,8 @@ struct MatchBenchPair {
   std::vector<int> warp2_inliers;  // MatchResult::warp2_inliers
   double step1_score = -1.0;  // g1 of the matcher's final step-1 model (-1: step 1 did not run or failed)
   double align_score = -1.0, align_objective = -1.0;  // align matcher: RM score at the answer, refinement objective (-1: none)
+  double silhouette_mismatch = -1.0;  // align matcher: the answer's silhouette width mismatch (-1: none)
+  int silhouette_candidate = 0;       // silhouette retry: the answer kept (0: the first)
   double align_base_share = -1.0;  // align matcher with --align-diffuse-base: the base's share of view 1's RM energy (-1: none)
   double align_mix_weight = -1.0;  // align matcher with the mirror / normal mix: its fitted weight at the answer (-1: none)
   double time_s = 0.0;    // features + matching (both kinds) [s]

@@ -17,6 +17,7 @@
 #include "reflpose/nn/feature_extractor.h"
 #include "reflpose/solver/scores.h"
 #include "reflpose/shape/integrate.h"
+#include "reflpose/shape/silhouette.h"
 #include "reflpose/solver/step1.h"
 #include "reflpose/pipeline/rm_align.h"
 #include "reflpose/solver/two_step.h"
@@ -258,6 +259,7 @@ ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop) {
   crop->x0 = 0.5 * (x0 + x1 + 1) - 0.5 * crop->side;
   crop->y0 = 0.5 * (y0 + y1 + 1) - 0.5 * crop->side;
   crop->size = size;
+  crop->clipped = x0 == 0 || y0 == 0 || x1 == v.mask.width - 1 || y1 == v.mask.height - 1;
   ViewInput out;
   out.image = Image(size, size, 3);
   out.mask = Image(size, size, 1);
@@ -353,6 +355,66 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     MatchResult b = MatchCropped(c1, crop1, std::move(rm1_in), c2, crop2, std::move(rm2_in), oa);
     return KeepLargerObjective(std::move(a), std::move(b), "second step-1 candidate (" + std::to_string(rest.pixel_normal.size()) +
                                " rows outside the first's inliers)", "first", "second");
+  }
+  if (o.silhouette_retry && o.rm_matcher == "align") {
+    MatchPipelineOptions oa = o;
+    oa.silhouette_retry = false;
+    MatchResult first = MatchCropped(c1, crop1, rm1_in, c2, crop2, rm2_in, oa);
+    const double thr = o.silhouette_retry_threshold;
+    if (first.silhouette_mismatch < 0.0 || first.silhouette_mismatch <= thr) return first;
+    std::vector<MatchPipelineOptions> variants;
+    MatchPipelineOptions v = oa;
+    v.rm_align.silhouette_weight = o.silhouette_retry_weight;
+    variants.push_back(v);
+    v = oa;
+    v.rm_align.rotation_search_starts = 4;
+    variants.push_back(v);
+    for (int k = 1; k <= o.silhouette_retry_seeds; ++k) {
+      v = oa;
+      v.rm_align.silhouette_weight = o.silhouette_retry_weight;
+      v.align_solver.step1.ransac.seed = oa.align_solver.step1.ransac.seed + static_cast<uint64_t>(k);
+      variants.push_back(v);
+    }
+    if (o.silhouette_retry_warp_rounds > 0) {
+      v = oa;
+      v.warp2_step1_rounds = o.silhouette_retry_warp_rounds;
+      v.warp2_keep_unwarped = false;  // the unwarped answer is the first
+      variants.push_back(v);
+    }
+    std::vector<MatchResult> answers;
+    answers.push_back(std::move(first));
+    for (const MatchPipelineOptions& vo : variants) answers.push_back(MatchCropped(c1, crop1, rm1_in, c2, crop2, rm2_in, vo));
+    int keep = -1;
+    for (int k = 0; k < static_cast<int>(answers.size()); ++k) {
+      const MatchResult& a = answers[k];
+      if (!a.align.refined || a.silhouette_mismatch < 0.0 || a.silhouette_mismatch > thr) continue;
+      if (keep < 0 || a.align.objective > answers[keep].align.objective) keep = k;
+    }
+    if (keep < 0) {
+      for (int k = 0; k < static_cast<int>(answers.size()); ++k) {
+        const MatchResult& a = answers[k];
+        if (!a.align.refined || a.silhouette_mismatch < 0.0) continue;
+        if (keep < 0 || a.silhouette_mismatch < answers[keep].silhouette_mismatch) keep = k;
+      }
+    }
+    if (keep < 0) keep = 0;
+    MatchResult out = std::move(answers[keep]);
+    for (int k = 0; k < static_cast<int>(answers.size()); ++k) {
+      if (k == keep) continue;
+      out.time_features_s += answers[k].time_features_s;
+      out.time_match_s += answers[k].time_match_s;
+      out.time_step1_s += answers[k].time_step1_s;
+      out.time_sweep_s += answers[k].time_sweep_s;
+      out.time_refine_s += answers[k].time_refine_s;
+    }
+    out.silhouette_retries = static_cast<int>(variants.size());
+    out.silhouette_candidate = keep;
+    char line[200];
+    std::snprintf(line, sizeof line, "silhouette check: width mismatch %.1f%% > %.1f%%, %d retries, answer %d kept (mismatch %.1f%%); ",
+                  100.0 * answers.front().silhouette_mismatch, 100.0 * thr, out.silhouette_retries, keep,
+                  100.0 * out.silhouette_mismatch);
+    out.note = line + out.note;
+    return out;
   }
   if (o.warp2_step1_rounds > 0 && o.warp2_keep_unwarped && o.rm_matcher == "align") {
     MatchPipelineOptions oa = o;
@@ -640,6 +702,14 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         r.time_match_s += Since(t);
         return;
       }
+      // Both crops' silhouette widths in input pixels (the rows' frame); none where a mask is clipped.
+      std::vector<double> widths1, widths2;
+      if (!r.crop1.clipped && !r.crop2.clipped) {
+        widths1 = MaskWidths(c1.mask);
+        widths2 = MaskWidths(c2.mask);
+        for (double& w : widths1) w *= r.crop1.side / r.crop1.size;
+        for (double& w : widths2) w *= r.crop2.side / r.crop2.size;
+      }
       auto ts = std::chrono::steady_clock::now();
       // Material-aware mix (RmAlignOptions::auto_mix_weight): the mirror / normal mix only where its
       // sweep finds a large diffuse-like share.
@@ -679,11 +749,24 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
           in.prior_g1 = estimate(c1.normals, c1.mask, "view 1");
           in.prior_g2 = estimate(c2.normals, c2.mask, "view 2");
         }
+        if (align_options.silhouette_weight > 0.0) {
+          in.widths1 = widths1;
+          in.widths2 = widths2;
+        }
+        if (align_options.rotation_search_starts > 0) {
+          // Rotations from the two RMs alone, the GBRs at the prior's centres: starts that do not
+          // depend on step 1's (phi, theta).
+          const Gbr g1 = in.prior_g1 ? *in.prior_g1 : Gbr{}, g2 = in.prior_g2 ? *in.prior_g2 : Gbr{};
+          ts = std::chrono::steady_clock::now();
+          in.extra_starts = RmRotationCandidates(rm1, rm2, g1, g2, align_options.rotation_search_starts, 20.0, align_options,
+                                                 o.rotation_search);
+          r.time_rotation_search_s = Since(ts);
+        }
         Step1Model refined;
         const double eta0 = r.align.eta;
         ts = std::chrono::steady_clock::now();
         RmAlignResult ra = RefineRmAlignment(s1.model, r.align, rm1, rm2, in, align_options, &refined);
-        r.time_refine_s = Since(ts);
+        r.time_refine_s = Since(ts) + r.time_rotation_search_s;
         if (ra.refined) {
           std::vector<char> inl;
           const double g = ScoreStep1(rows, refined, in.t_pixel_px, in.t_normal_rad, &inl, in.t_depth_px);
@@ -721,6 +804,12 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         std::snprintf(line, sizeof line, "RM alignment: eta %.1f deg, score %.3f (best more than 20 deg away %.3f), %d co-observed texels",
                       RadToDeg(a.eta), a.correlation, a.second_best, a.overlap);
         r.note = refine_note.empty() ? std::string(line) : "RM alignment " + refine_note + (line + 14);
+        if (!widths1.empty()) {
+          // The answer's (phi, theta): the refinement's when it was kept, else step 1's (the sweep keeps them).
+          r.silhouette_mismatch = WidthMismatch(widths1, widths2, r.step1.model.angles.phi, r.step1.model.angles.theta);
+          std::snprintf(line, sizeof line, "; silhouette width mismatch %.1f%%", 100.0 * r.silhouette_mismatch);
+          r.note += line;
+        }
       }
       r.time_match_s += Since(t);
       return;

@@ -34,6 +34,7 @@ struct Crop {
   double x0 = 0.0, y0 = 0.0;  // input coordinates of the crop's top-left corner [px]
   double side = 0.0;          // crop side in input pixels
   int size = 0;               // working resolution [px]
+  bool clipped = false;       // the mask touches the input image's border (the object may extend beyond it)
   Vec2 ToInput(const Vec2& c) const { return Vec2(x0 + c.x() * side / size, y0 + c.y() * side / size); }
 };
 
@@ -118,6 +119,23 @@ struct MatchPipelineOptions {
   // two answers the one whose RM refinement objective is larger is kept (step1_candidate 0 =
   // unwarped, 1 = warped), like second_step1. Opt-in; costs both runs.
   bool warp2_keep_unwarped = false;
+  // Silhouette check (align matcher; docs/matching.md "Silhouette widths"): under orthographic
+  // projection view 1's silhouette width along the rotation axis (direction phi) equals view 2's
+  // (direction theta). Every answer's relative mismatch is reported (MatchResult::
+  // silhouette_mismatch). With silhouette_retry, an answer whose mismatch exceeds
+  // silhouette_retry_threshold is retried: with the silhouette term in the RM refinement
+  // (rm_align.silhouette_weight = silhouette_retry_weight), with rotation-search starts
+  // (rm_align.rotation_search_starts = 4), and with silhouette_retry_seeds other RANSAC seeds for
+  // step 1 (with the term); of the answers within the threshold the one with the largest refinement
+  // objective is kept, else the one with the smallest mismatch. Not where a mask touches its
+  // image's border (Crop::clipped).
+  bool silhouette_retry = false;
+  double silhouette_retry_threshold = 0.02;
+  double silhouette_retry_weight = 0.1;
+  int silhouette_retry_seeds = 2;
+  int silhouette_retry_warp_rounds = 0;  // > 0: one more retry, warped matching with this many rounds (warp2_step1_rounds)
+  // rm_align.rotation_search_starts > 0: the grid those starts come from (RmRotationCandidates).
+  RmRotationSearchOptions rotation_search;
   float rm_min_confidence = 0.3f;  // RM texels matched (confidence of the estimate)
   RmEstimateOptions rm;          // RM estimation (reflection layout, 128)
   int min_mask_pixels = 500;     // fewer object pixels is an error
@@ -150,12 +168,16 @@ struct MatchResult {
   std::vector<int> warp2_inliers;         // step-1 inliers of every warp2 candidate (unwarped last),
                                           // then of the unwarped rows and every warp2_step1_rounds round
   double other_candidate_objective = -1.0; // second_step1: the refinement objective of the other candidate (-1: none)
+  double silhouette_mismatch = -1.0;       // align: WidthMismatch of the answer's R21 (-1: no answer, or a clipped mask)
+  int silhouette_retries = 0;              // silhouette_retry: answers tried beside the first (0: it passed)
+  int silhouette_candidate = 0;            // silhouette_retry: the answer kept (0: the first, k: the k-th retry)
   Step1Result step1;                      // step 1 (align_solver) on the final pixel rows, reusable by
                                           // SolveFromStep1; ok = false when neither "align" nor guided
   double time_crop_s = 0, time_rm_s = 0, time_features_s = 0, time_match_s = 0;  // [s]
   // Parts of time_match_s [s]: step 1 on the pixel rows (all its runs: position refinement and
   // guided re-matching included), the RM alignment's eta sweep, and its refinement.
-  double time_step1_s = 0, time_sweep_s = 0, time_refine_s = 0;
+  double time_step1_s = 0, time_sweep_s = 0, time_refine_s = 0;  // time_refine_s includes time_rotation_search_s
+  double time_rotation_search_s = 0;
 };
 
 // Throws std::invalid_argument with a one-line reason: sizes differ between image, mask

@@ -12,6 +12,7 @@
 #include "reflpose/io/image_io.h"
 #include "reflpose/pipeline/match_bench.h"
 #include "reflpose/nn/feature_net.h"
+#include "reflpose/shape/silhouette.h"
 #include "reflpose/solver/scores.h"
 #include <nlohmann/json.hpp>
 #ifdef REFLPOSE_HAVE_RENDER
@@ -290,15 +291,10 @@ TEST(MatchBench, UndistortedNoiselessNormalsGoInAsRead) {
 }
 
 #ifdef REFLPOSE_HAVE_RENDER
-TEST(MatchBench, DiagnosisFitsStepOneOnOracleRowsFromTheTruth) {
-  // A rendered pair (a bumpy torus, out-of-plane rotation so that G21 is not degenerate), random
-  // GBRs on both views and no noise: step 1 on the dense ground-truth rows must recover the true
-  // G21 closely (it reads the distorted normals at the true positions), and the oracle rows are
-  // counted from the truth (the matches here are few and mostly wrong: a synthetic scene).
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
-                                    ("reflpose_match_bench_diag_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir / "000000");
-  const nlohmann::json spec = {
+// A bumpy torus seen by two orthographic cameras 20 / 25 / -10 deg (z-x-z) apart, out-of-plane
+// so that G21 is not degenerate; a glossy conductor under a procedural sky.
+nlohmann::json TorusPairSpec() {
+  return {
       {"resolution", 128},
       {"R1", {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}},
       {"euler_zxz_deg", {20, 25, -10}},
@@ -308,6 +304,17 @@ TEST(MatchBench, DiagnosisFitsStepOneOnOracleRowsFromTheTruth) {
       {"environment", {{"procedural", "sky"}, {"seed", 3}, {"width", 128}}},
       {"material", {{"type", "conductor"}, {"color", {0.9, 0.7, 0.5}}, {"roughness", 0.2}}},
       {"options", {{"supersampling", 1}, {"rm_resolution", 32}, {"rm_brdf_samples", 8}, {"rm_env_samples", 8}}}};
+}
+
+TEST(MatchBench, DiagnosisFitsStepOneOnOracleRowsFromTheTruth) {
+  // A rendered pair (a bumpy torus, out-of-plane rotation so that G21 is not degenerate), random
+  // GBRs on both views and no noise: step 1 on the dense ground-truth rows must recover the true
+  // G21 closely (it reads the distorted normals at the true positions), and the oracle rows are
+  // counted from the truth (the matches here are few and mostly wrong: a synthetic scene).
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("reflpose_match_bench_diag_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir / "000000");
+  const nlohmann::json spec = TorusPairSpec();
   const Scene scene = SceneFromSpec(spec, SpecContext{});
   WritePairDirectory((dir / "000000").string(), scene, RenderPair(scene));
   MatchBenchOptions o;
@@ -341,6 +348,53 @@ TEST(MatchBench, DiagnosisFitsStepOneOnOracleRowsFromTheTruth) {
               " dense with depth %.4f\n",
               d.step1_g21_rel_error, d.oracle_g21_rel_error[2], d.oracle_angle_error_deg[2], d.oracle_g21_rel_error[1],
               d.oracle_g21_rel_error[0], d.oracle_g21_rel_error[7]);
+}
+
+TEST(MatcherRendered, SilhouetteWidthsOfARenderedPairAndTheRetry) {
+  // A rendered pair (the torus above, no GBR): at the true (phi, theta) the two masks' widths
+  // agree (the orthographic constraint the check uses); every align answer reports its mismatch;
+  // with a threshold no answer meets, every retry runs and the smallest mismatch is kept; with a
+  // threshold every answer meets, nothing is retried.
+  const nlohmann::json spec = TorusPairSpec();
+  const PairRender pr = RenderPair(SceneFromSpec(spec, SpecContext{}));
+  auto view = [](const ViewImages& im) {
+    ViewInput v;
+    v.image = im.radiance;
+    v.normals = im.normal;
+    v.mask = Image(im.coverage.width, im.coverage.height, 1);
+    for (int y = 0; y < v.mask.height; ++y)
+      for (int x = 0; x < v.mask.width; ++x) {
+        const bool in = im.coverage.at(x, y) > 0.5f && Vec3(im.normal.at(x, y, 0), im.normal.at(x, y, 1), im.normal.at(x, y, 2)).norm() > 0.5;
+        v.mask.at(x, y) = in ? 1.0f : 0.0f;
+        if (!in)
+          for (int c = 0; c < 3; ++c) v.normals.at(x, y, c) = 0.0f;
+      }
+    return v;
+  };
+  const ViewInput v1 = view(pr.view1), v2 = view(pr.view2);
+  const EulerZXZ truth = RotationToEulerZXZ(pr.R21, false);
+  const double true_mismatch = WidthMismatch(MaskWidths(v1.mask), MaskWidths(v2.mask), truth.phi, truth.theta);
+  EXPECT_LT(true_mismatch, 0.01);
+  MatchPipelineOptions o;
+  o.normal_model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
+  o.threads = 1;
+  const MatchResult plain = MatchViews(v1, v2, o);
+  ASSERT_TRUE(plain.align.ok) << plain.note;
+  ASSERT_GE(plain.silhouette_mismatch, 0.0) << plain.note;
+  EXPECT_NE(plain.note.find("silhouette width mismatch"), std::string::npos) << plain.note;
+  o.silhouette_retry = true;
+  o.silhouette_retry_threshold = 10.0;  // every answer passes
+  const MatchResult passed = MatchViews(v1, v2, o);
+  EXPECT_EQ(passed.silhouette_retries, 0);
+  EXPECT_TRUE(passed.align.R21 == plain.align.R21);
+  o.silhouette_retry_threshold = 1e-12;  // none does
+  const MatchResult retried = MatchViews(v1, v2, o);
+  std::printf("[silhouette retry] true mismatch %.4f, first %.4f, kept %.4f (answer %d)\n", true_mismatch,
+              plain.silhouette_mismatch, retried.silhouette_mismatch, retried.silhouette_candidate);
+  EXPECT_EQ(retried.silhouette_retries, 2 + o.silhouette_retry_seeds);
+  EXPECT_NE(retried.note.find("silhouette check"), std::string::npos) << retried.note;
+  EXPECT_LE(retried.silhouette_mismatch, plain.silhouette_mismatch);
+  EXPECT_GE(retried.time_match_s, plain.time_match_s);  // the retries' times are counted
 }
 #endif  // REFLPOSE_HAVE_RENDER
 

@@ -106,6 +106,7 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           row.ok = r.ok;
           row.message = r.ok ? "" : r.message;
           if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
+          row.silhouette_mismatch = r.silhouette_mismatch;
           for (const EstimateRound& rr : r.rounds) {
             row.round_errors_deg.push_back(rr.ok ? RotationErrorDeg(rr.R21, gt) : -1.0);
             if (rr.ok) {

@@ -36,6 +36,7 @@ struct PairsBenchRow {
   int matches = 0, inliers = 0;       // pixel(+3D) matches and inliers of the final solve
   int reflection_matches = 0, reflection_inliers = 0;
   std::vector<double> round_errors_deg;  // estimate methods: error after each round (-1: round failed)
+  double silhouette_mismatch = -1.0;     // estimate methods: the final pose's silhouette check (-1: not run)
 };
 
 struct PairsBenchSummary {

@@ -10,6 +10,7 @@
 #include "reflpose/core/rm_layout.h"
 #include "reflpose/core/rotation.h"
 #include "reflpose/rmap/rm_features.h"
+#include "reflpose/shape/silhouette.h"
 #include "reflpose/solver/combined_transform.h"
 #include "reflpose/solver/decomposition.h"
 #include "reflpose/solver/scores.h"
@@ -464,6 +465,11 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
   };
   RmAlignOptions search_options = o;
   search_options.sreg_exponent = o.refine_sreg_exponent;
+  auto silhouette_term = [&](const V9& x) {
+    if (!(o.silhouette_weight > 0.0) || in.widths1.empty() || in.widths2.empty()) return 0.0;
+    const double z = WidthMismatch(in.widths1, in.widths2, x(0), x(2)) / o.silhouette_sigma;
+    return -0.5 * o.silhouette_weight * z * z;
+  };
   auto objective = [&](const V9& x) {
     Mat3 R;
     Gbr g1, g2;
@@ -482,7 +488,7 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
       };
       prior = -0.5 * o.canonical_prior_weight * (dev(g1, *in.prior_g1) + dev(g2, *in.prior_g2));
     }
-    return rm + prior + o.refine_pixel_weight * ScoreStep1(rows, m, in.t_pixel_px, in.t_normal_rad, nullptr, in.t_depth_px);
+    return rm + prior + silhouette_term(x) + o.refine_pixel_weight * ScoreStep1(rows, m, in.t_pixel_px, in.t_normal_rad, nullptr, in.t_depth_px);
   };
   // Starts: the best local maxima of the coarse sweep, at least 10 deg apart.
   const int nc = static_cast<int>(sweep.sweep.size());
@@ -524,6 +530,13 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
   for (double eta_deg : o.refine_identity_etas_deg) {
     V9 x0;
     x0 << step1.angles.phi, DegToRad(eta_deg), step1.angles.theta, 0, 0, 0, 0, 0, 0;
+    starts.push_back(x0);
+  }
+  // Given starts (e.g. rotations from the RMs alone, RmRotationCandidates).
+  for (const RmTransfer& t : in.extra_starts) {
+    const EulerZXZ e = RotationToEulerZXZ(t.R21, false);
+    V9 x0;
+    x0 << e.phi, e.eta, e.theta, t.g1.mu, t.g1.nu, std::log(t.g1.lambda), t.g2.mu, t.g2.nu, std::log(t.g2.lambda);
     starts.push_back(x0);
   }
   // Each start is independent (and deterministic): in parallel, the best taken in start order.
@@ -581,7 +594,7 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
   RmAlignResult r = sweep;
   r.ok = true;
   r.refined = true;
-  r.objective = best_f;
+  r.objective = best_f - silhouette_term(best_x);  // comparable between runs with and without the term
   r.R21 = R;
   r.g1 = g1;
   r.g2 = g2;
@@ -614,6 +627,55 @@ std::string RmRotationSearchOptions::Check() const {
   return "";
 }
 
+namespace {
+// The rotation grid of SearchRmRotation, scored with fixed GBRs on search.grid_texels RM1 texels:
+// (score, phi, eta, theta) in grid order. Empty when there are too few confident texels.
+std::vector<std::array<double, 4>> ScoreRotationGrid(const RmGrid& rm1, const RmGrid& rm2, const Gbr& g1, const Gbr& g2,
+                                                     const RmAlignOptions& o, const RmRotationSearchOptions& search) {
+  double c2 = 1.0;
+  const std::vector<Texel> tg = SampleTexels(rm1, rm2, o, &c2, search.grid_texels);
+  if (tg.empty()) return {};
+  const int np = static_cast<int>(std::ceil(360.0 / search.step_deg - 1e-9));
+  const int ne = static_cast<int>(std::floor(search.max_eta_deg / search.eta_step_deg + 1e-9)) + 1;
+  std::vector<std::array<double, 4>> grid(static_cast<size_t>(np) * ne * np);
+  // One (phi, theta) row per task; the results are taken in grid order.
+#pragma omp parallel for schedule(dynamic)
+  for (int a = 0; a < np; ++a)
+    for (int e = 0; e < ne; ++e)
+      for (int b = 0; b < np; ++b) {
+        const double phi = DegToRad(search.step_deg * a), eta = DegToRad(search.eta_step_deg * e),
+                     theta = DegToRad(search.step_deg * b);
+        const double sc = ScoreTransfer(g1, EulerZXZToRotation<double>(phi, eta, theta), g2, tg, rm2, c2, o, nullptr).corr;
+        grid[(static_cast<size_t>(a) * ne + e) * np + b] = {sc, phi, eta, theta};
+      }
+  return grid;
+}
+}  // namespace
+
+std::vector<RmTransfer> RmRotationCandidates(const RmGrid& rm1, const RmGrid& rm2, const Gbr& g1, const Gbr& g2,
+                                             int count, double min_separation_deg, const RmAlignOptions& options,
+                                             const RmRotationSearchOptions& search) {
+  const std::string bad = search.Check();
+  if (!bad.empty()) throw std::invalid_argument("RM rotation candidates: " + bad);
+  if (count < 0 || !(min_separation_deg >= 0.0)) throw std::invalid_argument("RM rotation candidates: count and separation must be >= 0");
+  RmAlignOptions o = options;
+  o.diffuse_base = 0.0;  // the base is fitted under step 1's G21; the candidates are to be independent of it
+  const std::vector<std::array<double, 4>> grid = ScoreRotationGrid(rm1, rm2, g1, g2, o, search);
+  std::vector<size_t> order;
+  for (size_t i = 0; i < grid.size(); ++i)
+    if (grid[i][0] > -1.0) order.push_back(i);
+  std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return grid[x][0] > grid[y][0]; });
+  std::vector<RmTransfer> out;
+  for (size_t i : order) {
+    if (static_cast<int>(out.size()) >= count) break;
+    const Mat3 R = EulerZXZToRotation<double>(grid[i][1], grid[i][2], grid[i][3]);
+    bool far = true;
+    for (const RmTransfer& t : out) far = far && RotationErrorDeg(t.R21, R) >= min_separation_deg;
+    if (far) out.push_back(RmTransfer{R, g1, g2, grid[i][0]});
+  }
+  return out;
+}
+
 RmRotationSearchResult SearchRmRotation(const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& options,
                                         const RmRotationSearchOptions& search) {
   RmRotationSearchResult res;
@@ -622,27 +684,15 @@ RmRotationSearchResult SearchRmRotation(const RmGrid& rm1, const RmGrid& rm2, co
   RmAlignOptions o = options;
   o.diffuse_base = 0.0;  // the base is fitted under step 1's G21, which there is none of
   const Gbr I;
-  double c2_grid = 1.0, c2 = 1.0;
-  const std::vector<Texel> tg = SampleTexels(rm1, rm2, o, &c2_grid, search.grid_texels);
+  double c2 = 1.0;
   const std::vector<Texel> tf = SampleTexels(rm1, rm2, o, &c2, o.max_texels);
-  if (tg.empty() || tf.empty()) {
+  const std::vector<std::array<double, 4>> grid = tf.empty() ? std::vector<std::array<double, 4>>{}
+                                                             : ScoreRotationGrid(rm1, rm2, I, I, o, search);
+  if (grid.empty()) {
     res.message = "too few confident RM texels";
     return res;
   }
   auto rot = [](double phi, double eta, double theta) { return EulerZXZToRotation<double>(phi, eta, theta); };
-  // The grid, one (phi, theta) row per task; the results are taken in grid order.
-  const int np = static_cast<int>(std::ceil(360.0 / search.step_deg - 1e-9));
-  const int ne = static_cast<int>(std::floor(search.max_eta_deg / search.eta_step_deg + 1e-9)) + 1;
-  std::vector<std::array<double, 4>> grid(static_cast<size_t>(np) * ne * np);  // score, phi, eta, theta
-#pragma omp parallel for schedule(dynamic)
-  for (int a = 0; a < np; ++a)
-    for (int e = 0; e < ne; ++e)
-      for (int b = 0; b < np; ++b) {
-        const double phi = DegToRad(search.step_deg * a), eta = DegToRad(search.eta_step_deg * e),
-                     theta = DegToRad(search.step_deg * b);
-        const double sc = ScoreTransfer(I, rot(phi, eta, theta), I, tg, rm2, c2_grid, o, nullptr).corr;
-        grid[(static_cast<size_t>(a) * ne + e) * np + b] = {sc, phi, eta, theta};
-      }
   res.evaluations = static_cast<int>(grid.size());
   std::vector<size_t> order(grid.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;

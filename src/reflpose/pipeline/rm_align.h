@@ -84,6 +84,17 @@ struct RmAlignOptions {
   double canonical_prior_weight = 0.03;
   double canonical_prior_sigma_mu_nu = 0.36;
   double canonical_prior_sigma_log_lambda = 0.35;
+  // > 0 (opt-in; docs/matching.md "Rotation-search starts"): this many more refinement starts from
+  // a grid search of R21 on the two RMs alone (RmRotationCandidates below, the GBRs fixed at the
+  // prior's centres, or the identity without them), so that the refinement can leave step 1's
+  // (phi, theta) when the pixel rows are wrong. The matcher runs the search; 0 = off.
+  int rotation_search_starts = 0;
+  // > 0: the refinement's objective gets - w x 0.5 x ((W1(phi) - W2(theta)) / (s x mean(W1, W2)))^2,
+  // W_k = view k's silhouette width along an in-plane direction (RmRefineInput::widths1, 2): under
+  // orthographic projection the object's extent along the rotation axis is the same in both views
+  // (docs/matching.md, "Silhouette widths"). s = silhouette_sigma. 0 = off.
+  double silhouette_weight = 0.0;
+  double silhouette_sigma = 0.01;
   int max_corrs = 400;           // subsampling stride floor(pairs / max_corrs): all pairs when
                                  // fewer than 2 max_corrs, else max_corrs to 2 max_corrs rows
 };
@@ -100,7 +111,8 @@ struct RmAlignResult {
   int plausible_etas = 0;                // coarse etas whose decomposition lies within gbr_bounds
   double base_share = -1.0;              // diffuse_base: share of view 1's confident RM energy (luminance) in its base (-1: off)
   double mix_weight = -1.0;              // normal_transfer_mix: the fitted w at the answer (-1: not mixed)
-  double objective = -1.0;               // the refinement's objective at its answer (RM + pixel score; -1: not refined)
+  double objective = -1.0;               // the refinement's objective at its answer (RM + pixel score + canonical
+                                         // prior, without the silhouette term; -1: not refined)
   bool refined = false;                  // RefineRmAlignment replaced the sweep's answer with:
   Mat3 R21 = Mat3::Identity();           //   its rotation and GBRs
   Gbr g1, g2;
@@ -130,6 +142,13 @@ void RemoveDiffuseBase(const RmGrid& rm1, const RmGrid& rm2, const Mat3& G21, co
 RmAlignResult AlignRmsOverEta(const Step1Model& step1, const RmGrid& rm1, const RmGrid& rm2,
                               const RmAlignOptions& options = {});
 
+// One transfer between the two views' distorted RMs: rotation and both GBRs.
+struct RmTransfer {
+  Mat3 R21 = Mat3::Identity();
+  Gbr g1, g2;
+  double score = -1.0;  // the RM score it was found with (-1: none)
+};
+
 // Step 1's model and hard thresholds the refinement scores the pixel + 3D rows with.
 struct RmRefineInput {
   const Correspondences* rows = nullptr;  // pixel_normal rows (unit normals), step 1's frame
@@ -138,6 +157,11 @@ struct RmRefineInput {
   double t_depth_px = 0.0;                // step 1's T_D (0: rows' depths ignored)
   // Centres of the canonical_prior_weight prior (both or none).
   std::optional<Gbr> prior_g1, prior_g2;
+  // More starts for the search (e.g. RmRotationCandidates), after the sweep's and the undistorted ones.
+  std::vector<RmTransfer> extra_starts;
+  // Both views' silhouette widths (shape/silhouette.h MaskWidths) in the rows' pixel units, for
+  // silhouette_weight; empty = no such term.
+  std::vector<double> widths1, widths2;
 };
 
 // Refines the sweep's answer: from each of the refine_starts best local maxima of
@@ -189,5 +213,13 @@ struct RmRotationSearchResult {
 };
 RmRotationSearchResult SearchRmRotation(const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& options = {},
                                         const RmRotationSearchOptions& search = {});
+
+// The grid of SearchRmRotation scored with the given GBRs (view 1's g1, view 2's g2) instead of
+// the identity: the count best grid rotations at least min_separation_deg apart (geodesic), best
+// first, each with g1, g2 and its grid score; no Nelder-Mead (search.keep and refine_evals are
+// not used). Fewer (or none) when fewer grid points are scored. Deterministic.
+std::vector<RmTransfer> RmRotationCandidates(const RmGrid& rm1, const RmGrid& rm2, const Gbr& g1, const Gbr& g2,
+                                             int count, double min_separation_deg, const RmAlignOptions& options = {},
+                                             const RmRotationSearchOptions& search = {});
 
 }  // namespace reflpose

@@ -344,6 +344,24 @@ TEST(RmRotationSearch, FindsTheRotationOfTwoMirrorSpheresFromTheirRmsAlone) {
   EXPECT_THROW(SearchRmRotation(rm1, RmGrid{}), std::invalid_argument);
 }
 
+TEST(RmRotationSearch, CandidatesAreTheBestSeparatedGridRotations) {
+  // Two undistorted mirror spheres 30 deg apart: the best grid candidate is within a grid step of
+  // the truth; the candidates are at least the separation apart and ordered by score.
+  const Mat3 R21 = RotationFromAxisAngle(Vec3(0.4, -0.7, 0.3).normalized() * DegToRad(30.0));
+  const RmGrid rm1 = SphereRm(Mat3::Identity(), Gbr{}), rm2 = SphereRm(R21.transpose(), Gbr{});
+  const std::vector<RmTransfer> c = RmRotationCandidates(rm1, rm2, Gbr{}, Gbr{}, 3, 20.0);
+  ASSERT_EQ(c.size(), 3u);
+  EXPECT_LT(RotationErrorDeg(c[0].R21, R21), 15.0);
+  for (size_t i = 0; i < c.size(); ++i)
+    for (size_t j = i + 1; j < c.size(); ++j) {
+      EXPECT_GE(RotationErrorDeg(c[i].R21, c[j].R21), 20.0 - 1e-9);
+      EXPECT_GE(c[i].score, c[j].score);
+    }
+  EXPECT_TRUE(RmRotationCandidates(rm1, rm2, Gbr{}, Gbr{}, 0, 20.0).empty());
+  EXPECT_THROW(RmRotationCandidates(rm1, rm2, Gbr{}, Gbr{}, -1, 20.0), std::invalid_argument);
+  EXPECT_THROW(RmRotationCandidates(rm1, RmGrid{}, Gbr{}, Gbr{}, 3, 20.0), std::invalid_argument);
+}
+
 TEST(RmAlign, BadInputs) {
   Step1Model m;
   EXPECT_THROW(AlignRmsOverEta(m, RmGrid{}, RmGrid{}), std::invalid_argument);

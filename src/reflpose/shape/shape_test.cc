@@ -44,6 +44,52 @@ TEST(Silhouette, DiskInflatesToASphere) {
 
 TEST(Silhouette, EmptyMaskThrows) { EXPECT_THROW(InflateSilhouette(Image(16, 16, 1)), std::invalid_argument); }
 
+// The orthographic mask of a union of spheres (centres in the camera frame, pixels per unit s,
+// principal point at the image centre).
+Image SpheresMask(int size, double s, const std::vector<Vec3>& centres, const std::vector<double>& radii) {
+  Image m(size, size, 1);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x)
+      for (size_t i = 0; i < centres.size(); ++i)
+        if (std::hypot(x + 0.5 - (s * centres[i].x() + 0.5 * size), y + 0.5 - (s * centres[i].y() + 0.5 * size)) <= s * radii[i])
+          m.at(x, y) = 1.0f;
+  return m;
+}
+
+TEST(Silhouette, MaskWidthsOfARectangleAndBadInputs) {
+  Image m(64, 64, 1);
+  for (int y = 20; y < 30; ++y)
+    for (int x = 10; x < 50; ++x) m.at(x, y) = 1.0f;  // 40 x 10 px
+  const std::vector<double> w = MaskWidths(m, 360);
+  EXPECT_NEAR(WidthAt(w, 0.0), 40.0, 1e-9);
+  EXPECT_NEAR(WidthAt(w, 0.5 * M_PI), 10.0, 1e-9);
+  EXPECT_NEAR(WidthAt(w, M_PI), 40.0, 1e-9);   // period pi
+  EXPECT_NEAR(WidthAt(w, -0.5 * M_PI), 10.0, 1e-9);
+  EXPECT_NEAR(WidthAt(w, 0.25 * M_PI), 50.0 / std::sqrt(2.0), 1e-9);  // (40 + 10) / sqrt(2)
+  EXPECT_THROW(MaskWidths(Image(8, 8, 1)), std::invalid_argument);
+  EXPECT_THROW(MaskWidths(Image(8, 8, 3)), std::invalid_argument);
+  EXPECT_THROW(MaskWidths(m, 0), std::invalid_argument);
+}
+
+// The property the RM refinement's silhouette term uses: for R21 = Rz(phi) Rx(eta) Rz(-theta),
+// view 1's width at phi equals view 2's at theta, and not at other angles.
+TEST(Silhouette, WidthsAlongTheRotationAxisAgreeBetweenViews) {
+  const std::vector<Vec3> c1 = {Vec3(0.0, 0.0, 0.0), Vec3(0.55, 0.2, 0.1), Vec3(-0.3, 0.45, -0.2)};
+  const std::vector<double> radii = {0.5, 0.3, 0.25};
+  const double phi = 0.7, eta = 0.6, theta = -1.1;
+  const Mat3 R21 = (Eigen::AngleAxisd(phi, Vec3::UnitZ()) * Eigen::AngleAxisd(eta, Vec3::UnitX()) *
+                    Eigen::AngleAxisd(-theta, Vec3::UnitZ())).toRotationMatrix();
+  std::vector<Vec3> c2;
+  for (const Vec3& c : c1) c2.push_back(R21.transpose() * c);  // x_1 = R21 x_2
+  const std::vector<double> w1 = MaskWidths(SpheresMask(128, 40.0, c1, radii));
+  const std::vector<double> w2 = MaskWidths(SpheresMask(128, 40.0, c2, radii));
+  EXPECT_NEAR(WidthAt(w1, phi), WidthAt(w2, theta), 1.5);
+  EXPECT_NEAR(WidthAt(w1, phi + M_PI), WidthAt(w2, theta), 1.5);  // the other Euler branch: the same widths
+  double worst = 0.0;
+  for (double d : {0.35, -0.35}) worst = std::max(worst, std::abs(WidthAt(w1, phi + d) - WidthAt(w2, theta)));
+  EXPECT_GT(worst, 3.0);  // 20 deg off: twice the tolerance above
+}
+
 Image SphereNormals(int s, double R, const Image& mask) {
   Image n(s, s, 3);
   for (int y = 0; y < s; ++y)

@@ -63,4 +63,45 @@ SilhouetteShape InflateSilhouette(const Image& mask, double smoothing) {
   return s;
 }
 
+std::vector<double> MaskWidths(const Image& mask, int bins) {
+  if (mask.channels != 1) throw std::invalid_argument("mask must have one channel");
+  if (bins < 1) throw std::invalid_argument("mask widths need at least one bin");
+  // Only pixels with a background (or border) 4-neighbour can be extreme.
+  std::vector<std::pair<double, double>> edge;
+  auto in = [&](int x, int y) { return x >= 0 && y >= 0 && x < mask.width && y < mask.height && mask.at(x, y) > 0.5f; };
+  for (int y = 0; y < mask.height; ++y)
+    for (int x = 0; x < mask.width; ++x)
+      if (in(x, y) && !(in(x - 1, y) && in(x + 1, y) && in(x, y - 1) && in(x, y + 1))) edge.emplace_back(x + 0.5, y + 0.5);
+  if (edge.empty()) throw std::invalid_argument("empty mask");
+  std::vector<double> w(bins);
+  for (int k = 0; k < bins; ++k) {
+    const double a = M_PI * k / bins, c = std::cos(a), s = std::sin(a);
+    double lo = 1e300, hi = -1e300;
+    for (const auto& p : edge) {
+      const double d = p.first * c + p.second * s;
+      lo = std::min(lo, d);
+      hi = std::max(hi, d);
+    }
+    w[k] = hi - lo + std::abs(c) + std::abs(s);  // + the extent of one pixel's square
+  }
+  return w;
+}
+
+double WidthAt(const std::vector<double>& widths, double angle) {
+  const int n = static_cast<int>(widths.size());
+  if (n == 0) return 0.0;
+  double t = std::fmod(angle / M_PI, 1.0);
+  if (t < 0.0) t += 1.0;
+  const double f = t * n;
+  const int k = std::min(n - 1, static_cast<int>(f));
+  const double r = f - k;
+  return (1.0 - r) * widths[k] + r * widths[(k + 1) % n];
+}
+
+double WidthMismatch(const std::vector<double>& widths1, const std::vector<double>& widths2, double phi, double theta) {
+  if (widths1.empty() || widths2.empty()) return 0.0;
+  const double a = WidthAt(widths1, phi), b = WidthAt(widths2, theta);
+  return a + b > 0.0 ? std::abs(a - b) / (0.5 * (a + b)) : 0.0;
+}
+
 }  // namespace reflpose
