@@ -355,7 +355,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     }
     nlohmann::json row = {{"pair", p.name}, {"matches", p.matches}, {"correct", p.correct}, {"precision", p.precision},
                           {"rm_matches", p.rm_matches}, {"rm_correct", p.rm_correct}, {"rm_precision", p.rm_precision}, {"material", p.material},
-                          {"align_score", p.align_score}, {"align_objective", p.align_objective}, {"silhouette_mismatch", p.silhouette_mismatch}, {"silhouette_candidate", p.silhouette_candidate}, {"align_mix_weight", p.align_mix_weight}, {"align_base_share", p.align_base_share},
+                          {"align_score", p.align_score}, {"align_objective", p.align_objective}, {"silhouette_mismatch", p.silhouette_mismatch}, {"silhouette_candidate", p.silhouette_candidate}, {"silhouette_answers", p.silhouette_answers}, {"align_mix_weight", p.align_mix_weight}, {"align_base_share", p.align_base_share},
                           {"time_s", p.time_s}, {"time_features_s", p.time_features_s}, {"time_step1_s", p.time_step1_s},
                           {"time_sweep_s", p.time_sweep_s}, {"time_refine_s", p.time_refine_s}, {"match_note", p.match_note}};
     if (p.verified >= 0) {

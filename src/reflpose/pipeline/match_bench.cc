@@ -321,6 +321,8 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
       p.align_objective = r.align.objective;
       p.silhouette_mismatch = r.silhouette_mismatch;
       p.silhouette_candidate = r.silhouette_candidate;
+      for (const MatchResult::SilhouetteAnswer& a : r.silhouette_answers)
+        p.silhouette_answers.push_back({a.refined ? RotationErrorDeg(a.R21, R21) : -1.0, a.objective, a.mismatch});
       p.align_mix_weight = r.align.mix_weight;
       p.align_base_share = r.align.base_share;
     }

@@ -3,6 +3,7 @@
 // and optionally the rotation error of `reflpose solve` on the matches.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -101,6 +102,9 @@ struct MatchBenchPair {
   double align_score = -1.0, align_objective = -1.0;  // align matcher: RM score at the answer, refinement objective (-1: none)
   double silhouette_mismatch = -1.0;  // align matcher: the answer's silhouette width mismatch (-1: none)
   int silhouette_candidate = 0;       // silhouette retry: the answer kept (0: the first)
+  // silhouette retry: every answer tried (the refinement's rotation error [deg], -1 when not refined;
+  // its objective and mismatch), for studies of the choice
+  std::vector<std::array<double, 3>> silhouette_answers;
   double align_base_share = -1.0;  // align matcher with --align-diffuse-base: the base's share of view 1's RM energy (-1: none)
   double align_mix_weight = -1.0;  // align matcher with the mirror / normal mix: its fitted weight at the answer (-1: none)
   double time_s = 0.0;    // features + matching (both kinds) [s]

@@ -398,7 +398,10 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
       }
     }
     if (keep < 0) keep = 0;
+    std::vector<MatchResult::SilhouetteAnswer> tried;
+    for (const MatchResult& a : answers) tried.push_back({a.align.refined, a.align.R21, a.align.objective, a.silhouette_mismatch});
     MatchResult out = std::move(answers[keep]);
+    out.silhouette_answers = std::move(tried);
     for (int k = 0; k < static_cast<int>(answers.size()); ++k) {
       if (k == keep) continue;
       out.time_features_s += answers[k].time_features_s;

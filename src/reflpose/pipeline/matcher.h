@@ -171,6 +171,12 @@ struct MatchResult {
   double silhouette_mismatch = -1.0;       // align: WidthMismatch of the answer's R21 (-1: no answer, or a clipped mask)
   int silhouette_retries = 0;              // silhouette_retry: answers tried beside the first (0: it passed)
   int silhouette_candidate = 0;            // silhouette_retry: the answer kept (0: the first, k: the k-th retry)
+  struct SilhouetteAnswer {                // silhouette_retry: every answer tried, in order (the first is 0)
+    bool refined = false;
+    Mat3 R21 = Mat3::Identity();           // the refinement's rotation (when refined)
+    double objective = -1.0, mismatch = -1.0;
+  };
+  std::vector<SilhouetteAnswer> silhouette_answers;
   Step1Result step1;                      // step 1 (align_solver) on the final pixel rows, reusable by
                                           // SolveFromStep1; ok = false when neither "align" nor guided
   double time_crop_s = 0, time_rm_s = 0, time_features_s = 0, time_match_s = 0;  // [s]
