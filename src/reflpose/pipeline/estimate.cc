@@ -403,13 +403,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     res.rm1 = EstimateRm(c1.normals, c1.image, c1.mask, mo.rm);
     res.rm2 = EstimateRm(c2.normals, c2.image, c2.mask, mo.rm);
   }
-  auto touches_border = [](const Image& m) {
-    for (int y = 0; y < m.height; ++y)
-      for (int x = 0; x < m.width; ++x)
-        if ((x == 0 || y == 0 || x == m.width - 1 || y == m.height - 1) && m.at(x, y) > 0.5f) return true;
-    return false;
-  };
-  if (res.ok && mask1.channels == 1 && mask2.channels == 1 && !touches_border(mask1) && !touches_border(mask2)) {
+  if (res.ok && !res.view1.crop.clipped && !res.view2.crop.clipped) {
     const EulerZXZ e = RotationToEulerZXZ(res.R21);
     res.silhouette_mismatch = WidthMismatch(MaskWidths(mask1), MaskWidths(mask2), e.phi, e.theta);
     if (progress) {
