@@ -8,6 +8,9 @@ view 2. Pure Python + numpy (reads the 8-bit masks itself).
 
   silhouette_widths.py truth DIR [N]         the mismatch at the true (phi, theta) of the first N pairs,
                                              and after 10-deg perturbations of (phi, theta)
+  silhouette_widths.py offset DIR [N]        the pixel constraint's offset that lines the two masks' extremes
+                                             up at the true (phi, theta), against the true offset (principal
+                                             point from gt.json; the image centre where it has none)
   silhouette_widths.py select DIR A.json ... per pair, the answer (of `bench match --solve` runs that
                                              differ only in the RANSAC seed) with the smallest mismatch
 """
@@ -91,6 +94,31 @@ def truth(root, n):
           % (np.median(r[:, 1]), np.median(r[:, 2])))
 
 
+def offset(root, n):
+    """u1 cos(phi) + v1 sin(phi) - u2 cos(theta) - v2 sin(theta) = offset holds for every surface point;
+    the extremes along the axis are the same points (frontier points) in both views, so the offset is
+    also centre1(phi) - centre2(theta) of the masks' extents (pixel centres at x + 0.5)."""
+    rows = []
+    for k in pairs(root)[:n]:
+        d = os.path.join(root, k)
+        g = json.load(open(d + '/gt.json'))
+        phi, _, th = euler(g['R21'])
+        P1, P2 = mask_points(d + '/mask1.png'), mask_points(d + '/mask2.png')
+        def ext(P, a):
+            p = P[:, 0] * math.cos(a) + P[:, 1] * math.sin(a)
+            return p.min(), p.max()
+        l1, h1 = ext(P1, phi)
+        l2, h2 = ext(P2, th)
+        W, H = g['image_size']
+        cu, cv = g.get('principal_point', [W / 2, H / 2])  # the same in both views
+        true = cu * (math.cos(phi) - math.cos(th)) + cv * (math.sin(phi) - math.sin(th))
+        rows.append((0.5 * (l1 + h1) - 0.5 * (l2 + h2) - true, l1 - l2 - true, h1 - h2 - true))
+    r = np.abs(np.array(rows))
+    print('%s, %d pairs: |offset from the extremes centres - true offset| median %.2f px, 90th percentile %.2f px'
+          ' (the lower extremes alone %.2f, the upper %.2f)' % (root, len(rows), np.median(r[:, 0]), np.percentile(r[:, 0], 90),
+                                                               np.median(r[:, 1]), np.median(r[:, 2])))
+
+
 def select(root, files):
     runs = [{p['pair']: p for p in json.load(open(f))['pairs']} for f in files]
     err = lambda p: p['rotation_error_deg'] if p['solved'] else float('inf')
@@ -120,6 +148,8 @@ def select(root, files):
 if __name__ == '__main__':
     if len(sys.argv) >= 3 and sys.argv[1] == 'truth':
         truth(sys.argv[2], int(sys.argv[3]) if len(sys.argv) > 3 else 1000)
+    elif len(sys.argv) >= 3 and sys.argv[1] == 'offset':
+        offset(sys.argv[2], int(sys.argv[3]) if len(sys.argv) > 3 else 1000)
     elif len(sys.argv) >= 4 and sys.argv[1] == 'select':
         select(sys.argv[2], sys.argv[3:])
     else:

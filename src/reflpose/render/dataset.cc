@@ -102,6 +102,8 @@ void DatasetOptions::Check() const {
   if (resolution <= 0 || resolution > 4096) throw std::runtime_error("dataset --res must be in [1, 4096]");
   if (!(min_relative_deg >= 0 && max_relative_deg >= min_relative_deg && max_relative_deg <= 180))
     throw std::runtime_error("dataset relative rotation range must satisfy 0 <= min <= max <= 180");
+  if (!(mesh_probability >= 0.0 && mesh_probability <= 1.0)) throw std::runtime_error("dataset mesh probability must be in [0, 1]");
+  if (!(compound_probability >= 0.0 && compound_probability <= 1.0)) throw std::runtime_error("dataset compound probability must be in [0, 1]");
   render.Check();
 }
 
@@ -120,6 +122,22 @@ json RandomSceneSpec(const DatasetOptions& o, const SplitAssets& a, int index) {
   json shape;
   if (!a.meshes.empty() && rng.Uniform() < o.mesh_probability) {
     shape["mesh"] = a.meshes[rng.UniformInt(int(a.meshes.size()))];
+  } else if (o.compound_probability > 0.0 && rng.Uniform() < o.compound_probability) {
+    json parts = json::array();
+    for (const CompoundPart& c : RandomCompound(MixSeed(ps, 4), o.resolution >= 192 ? 96 : 64)) {
+      const PrimitiveOptions& p = c.primitive;
+      parts.push_back({{"primitive", PrimitiveTypeName(p.type)},
+                       {"size", {p.size.x(), p.size.y(), p.size.z()}},
+                       {"roundness", p.roundness},
+                       {"minor_radius", p.minor_radius},
+                       {"resolution", p.resolution},
+                       {"seed", Seed31(p.seed)},
+                       {"bumps", {{"count", p.bumps.count}, {"amplitude", p.bumps.amplitude}, {"width", p.bumps.width}}},
+                       {"scale", c.scale},
+                       {"part_rotation", MatrixToJson(c.rotation)},
+                       {"offset", {c.offset.x(), c.offset.y(), c.offset.z()}}});
+    }
+    shape["compound"] = parts;
   } else {
     const PrimitiveOptions p = RandomPrimitive(MixSeed(ps, 1), o.resolution >= 192 ? 128 : 96);
     shape = {{"primitive", PrimitiveTypeName(p.type)},
@@ -197,13 +215,14 @@ DatasetReport GenerateDataset(const DatasetOptions& o, const std::function<void(
         json meta;
         in >> meta;
         ours = meta.value("split", "") == o.split && meta.value("seed", uint64_t(0)) == o.seed &&
-               meta.value("resolution", 0) == o.resolution;
+               meta.value("resolution", 0) == o.resolution && meta.value("mesh_probability", 0.5) == o.mesh_probability &&
+               meta.value("compound_probability", 0.0) == o.compound_probability;
       } catch (...) {
       }
     }
     if (!ours)
       throw std::runtime_error("output directory '" + o.out_dir +
-                               "' is not empty and is not this dataset (same split, seed, res); use --force to write into it");
+                               "' is not empty and is not this dataset (same split, seed, res, mesh and compound probabilities); use --force to write into it");
   }
   fs::create_directories(o.out_dir, ec);
   if (ec) throw std::runtime_error("cannot create output directory '" + o.out_dir + "': " + ec.message());
@@ -218,7 +237,8 @@ DatasetReport GenerateDataset(const DatasetOptions& o, const std::function<void(
                            "seeded per split"}};
     std::ofstream(o.out_dir + "/assets_" + o.split + ".json") << lists.dump(1) << "\n";
     json meta = {{"split", o.split},     {"seed", o.seed},       {"count", o.count},
-                 {"resolution", o.resolution}, {"assets_dir", o.assets_dir}};
+                 {"resolution", o.resolution}, {"assets_dir", o.assets_dir},
+                 {"mesh_probability", o.mesh_probability}, {"compound_probability", o.compound_probability}};
     std::ofstream(meta_path) << meta.dump(1) << "\n";
   }
   AssetCache asset_cache;

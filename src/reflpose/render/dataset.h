@@ -39,6 +39,9 @@ struct DatasetOptions {
   std::string assets_dir;        // optional ../shared/assets-like directory
   bool force = false;            // allow a non-empty out_dir that is not a dataset of ours
   double mesh_probability = 0.5;         // P(mesh) when meshes exist, else primitives
+  // P(a compound of 2-5 primitives, RandomCompound) when no mesh is drawn. 0 (the default) draws
+  // nothing more, so the scenes of earlier datasets stay the same.
+  double compound_probability = 0.0;
   double file_env_probability = 0.6;     // P(environment file) when files exist, else procedural
   double min_relative_deg = 15.0;        // relative rotation angle range [deg]
   double max_relative_deg = 60.0;

@@ -90,5 +90,31 @@ TEST(Dataset, SplitsShareNoEnvironmentOrMesh) {
   }
 }
 
+TEST(Dataset, CompoundShapesOnlyWhenAskedAndEarlierScenesUnchanged) {
+  const SplitAssets none;  // no files: every scene is procedural
+  DatasetOptions o = SmallOptions("/unused");
+  DatasetOptions c = o;
+  c.compound_probability = 1.0;
+  int compounds = 0;
+  for (int i = 0; i < 20; ++i) {
+    const auto plain = RandomSceneSpec(o, none, i);
+    EXPECT_TRUE(plain["shape"].contains("primitive")) << plain["shape"].dump();
+    // The default draws nothing more: the same spec as a dataset written before the option.
+    DatasetOptions z = o;
+    z.compound_probability = 0.0;
+    EXPECT_EQ(RandomSceneSpec(z, none, i), plain);
+    const auto spec = RandomSceneSpec(c, none, i);
+    if (!spec["shape"].contains("compound")) continue;
+    ++compounds;
+    const size_t parts = spec["shape"]["compound"].size();
+    EXPECT_GE(parts, 2u);
+    EXPECT_LE(parts, 5u);
+    EXPECT_EQ(RandomSceneSpec(c, none, i), spec);  // seeded by (seed, split, index)
+  }
+  EXPECT_EQ(compounds, 20);
+  c.compound_probability = 1.5;
+  EXPECT_THROW(c.Check(), std::runtime_error);
+}
+
 }  // namespace
 }  // namespace reflpose

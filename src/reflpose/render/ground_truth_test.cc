@@ -295,6 +295,35 @@ TEST(SceneSpec, BadSpecsFailWithClearMessages) {
   EXPECT_NE(SpecError(s).find("euler_zxz_deg must be"), std::string::npos) << SpecError(s);
 }
 
+TEST(SceneSpec, CompoundShapeBuildsRendersAndRejectsBadParts) {
+  json s = GoodSpec();
+  s["shape"] = {{"compound",
+                 {{{"primitive", "rounded_box"}, {"size", {1.0, 0.5, 0.4}}, {"scale", 1.0}},
+                  {{"primitive", "torus"}, {"scale", 0.5}, {"offset", {0.0, 0.0, 0.6}},
+                   {"part_rotation", {{1, 0, 0}, {0, 0, -1}, {0, 1, 0}}}}}}};
+  const Scene scene = SceneFromSpec(s, SpecContext{});
+  const PairRender pr = RenderPair(scene);
+  int covered = 0;
+  for (float v : pr.view1.coverage.data) covered += v > 0.5f;
+  EXPECT_GT(covered, 50);
+  // The union: both parts' triangles, inside the unit sphere, unit normals.
+  PrimitiveOptions box, torus;
+  box.type = PrimitiveType::kRoundedBox;
+  torus.type = PrimitiveType::kTorus;
+  const TriangleMesh b = MakePrimitive(box), t = MakePrimitive(torus);
+  const TriangleMesh u = MakeCompound({{box, 1.0, Mat3::Identity(), Vec3::Zero()}, {torus, 0.5, Mat3::Identity(), Vec3(0.0, 0.0, 0.6)}});
+  EXPECT_EQ(u.triangles.size(), b.triangles.size() + t.triangles.size());
+  EXPECT_NEAR(u.MaxRadius(), 1.0, 1e-5);
+  for (const Vec3f& n : u.normals) ASSERT_NEAR(n.norm(), 1.0f, 1e-4f);
+  EXPECT_THROW(MakeCompound({}), std::invalid_argument);
+  s["shape"] = {{"compound", json::array()}};
+  EXPECT_NE(SpecError(s).find("shape.compound must be a non-empty array"), std::string::npos) << SpecError(s);
+  s["shape"] = {{"compound", {{{"primitive", "torus"}, {"scale", -1.0}}}}};
+  EXPECT_NE(SpecError(s).find("shape.compound[0].scale must be > 0"), std::string::npos) << SpecError(s);
+  s["shape"] = {{"compound", {{{"primitive", "cone"}}}}};
+  EXPECT_NE(SpecError(s).find("cone"), std::string::npos) << SpecError(s);
+}
+
 TEST(SceneSpec, ReadsRealAssetsFromDebianPackages) {
   const std::string hdr = "/usr/share/blender/datafiles/studiolights/world/forest.exr";
   const std::string obj = "/usr/share/glmark2/models/bunny.obj";

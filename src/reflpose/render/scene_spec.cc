@@ -211,6 +211,26 @@ std::shared_ptr<EnvironmentMap> EnvironmentFromSpec(const json& e, const SpecCon
 
 namespace {
 
+// A primitive's fields ("primitive", "size", "roundness", "minor_radius", "resolution", "seed",
+// "bumps") from a shape or compound-part object.
+PrimitiveOptions PrimitiveFromSpec(const json& s, const std::string& what) {
+  PrimitiveOptions o;
+  o.type = ParsePrimitiveType(Str(s, "primitive", "", what));
+  o.size = Vec(s, "size", o.size, what);
+  o.roundness = Num(s, "roundness", o.roundness, what);
+  o.minor_radius = Num(s, "minor_radius", o.minor_radius, what);
+  o.resolution = Int(s, "resolution", o.resolution, what);
+  o.seed = uint64_t(Int(s, "seed", 0, what));
+  if (s.contains("bumps")) {
+    const json& b = s["bumps"];
+    if (!b.is_object()) Fail(what + ".bumps must be an object ({\"count\", \"amplitude\", \"width\"})");
+    o.bumps.count = Int(b, "count", 0, what + ".bumps");
+    o.bumps.amplitude = Num(b, "amplitude", o.bumps.amplitude, what + ".bumps");
+    o.bumps.width = Num(b, "width", o.bumps.width, what + ".bumps");
+  }
+  return o;
+}
+
 std::shared_ptr<TriangleMesh> ShapeFromSpec(const json& s, const SpecContext& ctx) {
   if (!s.is_object()) Fail("shape must be an object");
   auto mesh = std::make_shared<TriangleMesh>();
@@ -235,23 +255,25 @@ std::shared_ptr<TriangleMesh> ShapeFromSpec(const json& s, const SpecContext& ct
       }
     }
   } else if (s.contains("primitive")) {
-    PrimitiveOptions o;
-    o.type = ParsePrimitiveType(Str(s, "primitive", "", "shape"));
-    o.size = Vec(s, "size", o.size, "shape");
-    o.roundness = Num(s, "roundness", o.roundness, "shape");
-    o.minor_radius = Num(s, "minor_radius", o.minor_radius, "shape");
-    o.resolution = Int(s, "resolution", o.resolution, "shape");
-    o.seed = uint64_t(Int(s, "seed", 0, "shape"));
-    if (s.contains("bumps")) {
-      const json& b = s["bumps"];
-      if (!b.is_object()) Fail("shape.bumps must be an object ({\"count\", \"amplitude\", \"width\"})");
-      o.bumps.count = Int(b, "count", 0, "shape.bumps");
-      o.bumps.amplitude = Num(b, "amplitude", o.bumps.amplitude, "shape.bumps");
-      o.bumps.width = Num(b, "width", o.bumps.width, "shape.bumps");
+    *mesh = MakePrimitive(PrimitiveFromSpec(s, "shape"));
+  } else if (s.contains("compound")) {
+    const json& c = s["compound"];
+    if (!c.is_array() || c.empty()) Fail("shape.compound must be a non-empty array of parts");
+    std::vector<CompoundPart> parts;
+    for (size_t k = 0; k < c.size(); ++k) {
+      const std::string what = "shape.compound[" + std::to_string(k) + "]";
+      if (!c[k].is_object()) Fail(what + " must be an object");
+      CompoundPart part;
+      part.primitive = PrimitiveFromSpec(c[k], what);
+      part.scale = Num(c[k], "scale", part.scale, what);
+      if (!(part.scale > 0.0)) Fail(what + ".scale must be > 0");
+      if (c[k].contains("part_rotation")) part.rotation = RotationFromJson(c[k]["part_rotation"], what + ".part_rotation");
+      part.offset = Vec(c[k], "offset", part.offset, what);
+      parts.push_back(part);
     }
-    *mesh = MakePrimitive(o);
+    *mesh = MakeCompound(parts);
   } else {
-    Fail("shape needs \"mesh\" (path) or \"primitive\" (ellipsoid, rounded_box, cylinder, torus)");
+    Fail("shape needs \"mesh\" (path), \"primitive\" (ellipsoid, rounded_box, cylinder, torus) or \"compound\" (parts)");
   }
   if (s.contains("rotation")) mesh->ApplyLinear(RotationFromJson(s["rotation"], "shape.rotation"));
   if (s.contains("stretch")) {  // GBR-like stretched variants: per-axis scale in world axes

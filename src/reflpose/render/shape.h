@@ -71,4 +71,21 @@ TriangleMesh MakePrimitive(const PrimitiveOptions& options);
 // Random primitive options (type, proportions, bumps) from a seed, for datasets.
 PrimitiveOptions RandomPrimitive(uint64_t seed, int resolution = 96);
 
+// One part of a compound shape: the primitive (in the unit sphere, MakePrimitive) scaled by
+// scale, rotated by rotation and moved by offset.
+struct CompoundPart {
+  PrimitiveOptions primitive;
+  double scale = 0.5;
+  Mat3 rotation = Mat3::Identity();
+  Vec3 offset = Vec3::Zero();
+};
+// The union of the parts (their meshes side by side; the ray caster sees the outer surface),
+// normalised into the unit sphere. Overlapping parts give creases, concave regions and
+// self-occlusion, which single primitives do not have. Throws on no parts or scale <= 0.
+TriangleMesh MakeCompound(const std::vector<CompoundPart>& parts);
+// Random compound from a seed: a body (scale 0.7-1, at the origin) and 1-4 attached parts
+// (scale 0.25-0.6, centred 0.35-0.85 from the origin in a random direction), every part a random
+// primitive in a random orientation.
+std::vector<CompoundPart> RandomCompound(uint64_t seed, int resolution = 96);
+
 }  // namespace reflpose

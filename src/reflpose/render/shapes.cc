@@ -283,4 +283,44 @@ PrimitiveOptions RandomPrimitive(uint64_t seed, int resolution) {
   return o;
 }
 
+TriangleMesh MakeCompound(const std::vector<CompoundPart>& parts) {
+  if (parts.empty()) throw std::invalid_argument("a compound shape needs at least one part");
+  TriangleMesh out;
+  for (const CompoundPart& part : parts) {
+    if (!(part.scale > 0.0)) throw std::invalid_argument("compound part scale must be > 0");
+    TriangleMesh m = MakePrimitive(part.primitive);
+    m.ApplyLinear(part.scale * part.rotation);
+    const int base = static_cast<int>(out.positions.size());
+    for (const Vec3f& p : m.positions) out.positions.push_back(p + part.offset.cast<float>());
+    for (const Vec3f& n : m.normals) out.normals.push_back(n);
+    for (const Vec3i& t : m.triangles) out.triangles.push_back(t + Vec3i::Constant(base));
+  }
+  out.NormalizeToUnitSphere();  // translation + uniform scale: normals unchanged
+  return out;
+}
+
+std::vector<CompoundPart> RandomCompound(uint64_t seed, int resolution) {
+  Rng rng(seed, 5);
+  auto rotation = [&rng]() {  // uniform on SO(3) (random unit quaternion)
+    Eigen::Quaterniond q(rng.Normal(), rng.Normal(), rng.Normal(), rng.Normal());
+    return Mat3(q.normalized().toRotationMatrix());
+  };
+  std::vector<CompoundPart> parts;
+  const int n = 2 + rng.UniformInt(4);
+  for (int k = 0; k < n; ++k) {
+    CompoundPart p;
+    p.primitive = RandomPrimitive(MixSeed(seed, 100 + k), resolution);
+    p.rotation = rotation();
+    if (k == 0) {
+      p.scale = rng.Uniform(0.7, 1.0);
+    } else {
+      p.scale = rng.Uniform(0.25, 0.6);
+      Vec3 d(rng.Normal(), rng.Normal(), rng.Normal());
+      p.offset = d.normalized() * rng.Uniform(0.35, 0.85);
+    }
+    parts.push_back(p);
+  }
+  return parts;
+}
+
 }  // namespace reflpose
