@@ -52,6 +52,17 @@ Mat3 RandomRotation(Rng& rng) {  // uniform on SO(3) (random unit quaternion)
 
 int Seed31(uint64_t s) { return int(s & 0x7fffffff); }
 
+// A primitive's scene-spec fields (scene_spec.cc reads them back).
+json PrimitiveJson(const PrimitiveOptions& p) {
+  return {{"primitive", PrimitiveTypeName(p.type)},
+          {"size", {p.size.x(), p.size.y(), p.size.z()}},
+          {"roundness", p.roundness},
+          {"minor_radius", p.minor_radius},
+          {"resolution", p.resolution},
+          {"seed", Seed31(p.seed)},
+          {"bumps", {{"count", p.bumps.count}, {"amplitude", p.bumps.amplitude}, {"width", p.bumps.width}}}};
+}
+
 }  // namespace
 
 std::string AssetKey(const std::string& path) {
@@ -125,28 +136,15 @@ json RandomSceneSpec(const DatasetOptions& o, const SplitAssets& a, int index) {
   } else if (o.compound_probability > 0.0 && rng.Uniform() < o.compound_probability) {
     json parts = json::array();
     for (const CompoundPart& c : RandomCompound(MixSeed(ps, 4), o.resolution >= 192 ? 96 : 64)) {
-      const PrimitiveOptions& p = c.primitive;
-      parts.push_back({{"primitive", PrimitiveTypeName(p.type)},
-                       {"size", {p.size.x(), p.size.y(), p.size.z()}},
-                       {"roundness", p.roundness},
-                       {"minor_radius", p.minor_radius},
-                       {"resolution", p.resolution},
-                       {"seed", Seed31(p.seed)},
-                       {"bumps", {{"count", p.bumps.count}, {"amplitude", p.bumps.amplitude}, {"width", p.bumps.width}}},
-                       {"scale", c.scale},
-                       {"part_rotation", MatrixToJson(c.rotation)},
-                       {"offset", {c.offset.x(), c.offset.y(), c.offset.z()}}});
+      json part = PrimitiveJson(c.primitive);
+      part["scale"] = c.scale;
+      part["part_rotation"] = MatrixToJson(c.rotation);
+      part["offset"] = {c.offset.x(), c.offset.y(), c.offset.z()};
+      parts.push_back(part);
     }
     shape["compound"] = parts;
   } else {
-    const PrimitiveOptions p = RandomPrimitive(MixSeed(ps, 1), o.resolution >= 192 ? 128 : 96);
-    shape = {{"primitive", PrimitiveTypeName(p.type)},
-             {"size", {p.size.x(), p.size.y(), p.size.z()}},
-             {"roundness", p.roundness},
-             {"minor_radius", p.minor_radius},
-             {"resolution", p.resolution},
-             {"seed", Seed31(p.seed)},
-             {"bumps", {{"count", p.bumps.count}, {"amplitude", p.bumps.amplitude}, {"width", p.bumps.width}}}};
+    shape = PrimitiveJson(RandomPrimitive(MixSeed(ps, 1), o.resolution >= 192 ? 128 : 96));
   }
   shape["rotation"] = MatrixToJson(RandomRotation(rng));
   if (rng.Uniform() < 0.25) {  // stretched variant (stays inside the unit sphere)
