@@ -44,12 +44,6 @@ std::vector<std::string> ListFiles(const std::string& dir, const std::vector<std
   return out;
 }
 
-Mat3 RandomRotation(Rng& rng) {  // uniform on SO(3) (random unit quaternion)
-  Eigen::Quaterniond q(rng.Normal(), rng.Normal(), rng.Normal(), rng.Normal());
-  q.normalize();
-  return q.toRotationMatrix();
-}
-
 int Seed31(uint64_t s) { return int(s & 0x7fffffff); }
 
 // A primitive's scene-spec fields (scene_spec.cc reads them back).
@@ -124,7 +118,7 @@ json RandomSceneSpec(const DatasetOptions& o, const SplitAssets& a, int index) {
   json spec;
   spec["resolution"] = o.resolution;
   // Cameras: uniform R1, relative rotation of a random axis and an angle in the range.
-  const Mat3 R1 = RandomRotation(rng);
+  const Mat3 R1 = rng.Rotation();
   const double angle = DegToRad(rng.Uniform(o.min_relative_deg, o.max_relative_deg));
   const Mat3 R21 = RotationFromAxisAngle(rng.UnitVector() * angle);
   spec["R1"] = MatrixToJson(R1);
@@ -146,7 +140,7 @@ json RandomSceneSpec(const DatasetOptions& o, const SplitAssets& a, int index) {
   } else {
     shape = PrimitiveJson(RandomPrimitive(MixSeed(ps, 1), o.resolution >= 192 ? 128 : 96));
   }
-  shape["rotation"] = MatrixToJson(RandomRotation(rng));
+  shape["rotation"] = MatrixToJson(rng.Rotation());
   if (rng.Uniform() < 0.25) {  // stretched variant (stays inside the unit sphere)
     shape["stretch"] = {rng.Uniform(0.6, 1.0), rng.Uniform(0.6, 1.0), rng.Uniform(0.6, 1.0)};
   }

@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "reflpose/core/rotation.h"
 #include "reflpose/core/types.h"
 
@@ -42,6 +44,11 @@ class Rng {
     const double z = Uniform(-1.0, 1.0), p = 2.0 * kPi * Uniform();
     const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
     return Vec3(r * std::cos(p), r * std::sin(p), z);
+  }
+  Mat3 Rotation() {  // uniform on SO(3): a random unit quaternion (w, x, y, z drawn in that order)
+    Eigen::Quaterniond q(Normal(), Normal(), Normal(), Normal());
+    q.normalize();
+    return q.toRotationMatrix();
   }
 
  private:

@@ -301,16 +301,12 @@ TriangleMesh MakeCompound(const std::vector<CompoundPart>& parts) {
 
 std::vector<CompoundPart> RandomCompound(uint64_t seed, int resolution) {
   Rng rng(seed, 5);
-  auto rotation = [&rng]() {  // uniform on SO(3) (random unit quaternion)
-    Eigen::Quaterniond q(rng.Normal(), rng.Normal(), rng.Normal(), rng.Normal());
-    return Mat3(q.normalized().toRotationMatrix());
-  };
   std::vector<CompoundPart> parts;
   const int n = 2 + rng.UniformInt(4);
   for (int k = 0; k < n; ++k) {
     CompoundPart p;
     p.primitive = RandomPrimitive(MixSeed(seed, 100 + k), resolution);
-    p.rotation = rotation();
+    p.rotation = rng.Rotation();
     if (k == 0) {
       p.scale = rng.Uniform(0.7, 1.0);
     } else {
