@@ -167,6 +167,8 @@ TEST_F(Cli, MoreBadInputsGetOneLine) {
   EXPECT_FALSE(fs::exists(P("ds")));
   ExpectOneLineError("train features --kind rmap --canonical-gbr --data " + P("no-data") + " --out " + P("m.pt"),
                      "--canonical-gbr applies to --kind normal only");
+  ExpectOneLineError("train features --kind rmap --hard-negatives 1 --data " + P("no-data") + " --out " + P("m.pt"),
+                     "--hard-negatives applies to --kind normal only");
   EXPECT_FALSE(fs::exists(P("m.pt")));
 }
 

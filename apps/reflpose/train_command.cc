@@ -26,6 +26,7 @@ void RunTrainFeatures(const TrainFeatureArgs& a) {
   FeatureTrainOptions o = a.o;
   o.gbr_augmentation = !a.no_gbr;
   if (o.canonical_gbr_input && a.kind != "normal") throw CommandError("--canonical-gbr applies to --kind normal only");
+  if (o.hard_negative_weight > 0.0 && a.kind != "normal") throw CommandError("--hard-negatives applies to --kind normal only");
   o.rotation_scale_augmentation = !a.no_rot_scale;
   o.checkpoint_dir = a.checkpoint_dir;
   const std::string bad = o.Check();
@@ -174,6 +175,9 @@ void RegisterTrainCommand(CLI::App& app) {
   sub->add_option("--lr", a->o.learning_rate, "Adam learning rate")->capture_default_str();
   sub->add_option("--local-negatives", a->o.local_negative_weight, "weight of the localisation term: the other view's features within --local-radius px of each true position as negatives (0 = off)")->check(kNonNegative)->capture_default_str();
   sub->add_option("--local-radius", a->o.local_negative_radius, "radius of the localisation term's offsets [px]")->check(kPositive)->capture_default_str();
+  sub->add_option("--hard-negatives", a->o.hard_negative_weight, "normal kind: weight of the hard-negative term: the other view's pixels whose input normals look most like the query's, away from its true position (0 = off)")->check(kNonNegative)->capture_default_str();
+  sub->add_option("--hard-count", a->o.hard_negative_count, "hard-negative term: negatives per correspondence")->check(kPositive)->capture_default_str();
+  sub->add_option("--hard-min-px", a->o.hard_negative_min_px, "hard-negative term: least distance of a negative from the true position [px]")->check(kNonNegative)->capture_default_str();
   sub->add_option("--negative-exclusion", a->o.negative_exclusion_px, "leave InfoNCE negatives within this many px of the query's true position (either view) out of its softmax (0 = plain InfoNCE)")->check(kNonNegative)->capture_default_str();
   sub->add_option("--threads", a->o.threads, "torch threads")->check(CLI::Range(1, 256))->capture_default_str();
   sub->add_option("--seed", a->o.seed, "seed")->capture_default_str();

@@ -150,6 +150,40 @@ TEST(FeatureTraining, LocalNegativeLossRewardsAPeakAtTheTruePosition) {
   EXPECT_GT(LocalNegativeLoss(q, off, uv, 2, 0.1).item<double>(), 9.0);
 }
 
+TEST(FeatureTraining, NormalHardNegativesAreTheLookAlikePixelsAwayFromTheTruth) {
+  // A 16 x 16 view: normal a on the left half (x < 8), b on the right half, no object in row 0.
+  torch::Tensor in = torch::zeros({3, 16, 16});
+  const float s = 0.6f, c = -0.8f;
+  in.index_put_({0, torch::indexing::Slice(1), torch::indexing::Slice(0, 8)}, s);
+  in.index_put_({2, torch::indexing::Slice(1), torch::indexing::Slice(0, 8)}, c);
+  in.index_put_({1, torch::indexing::Slice(1), torch::indexing::Slice(8)}, s);
+  in.index_put_({2, torch::indexing::Slice(1), torch::indexing::Slice(8)}, c);
+  // Features: e0 on the left, e1 on the right (row 0 too, but it holds no object).
+  torch::Tensor f = torch::zeros({2, 16, 16});
+  f.index_put_({0, torch::indexing::Slice(), torch::indexing::Slice(0, 8)}, 1.0f);
+  f.index_put_({1, torch::indexing::Slice(), torch::indexing::Slice(8)}, 1.0f);
+  // One query whose own input normal is a, true position on the right half.
+  const torch::Tensor nq = torch::tensor({s, 0.0f, c}).view({1, 3});
+  const torch::Tensor uv = torch::tensor({12.5f, 8.5f}).view({1, 2});
+  const int k = 8;
+  // The query matches the truth's feature: the k negatives must be left-half pixels (feature e0,
+  // logit 0 against 10): log(1 + k e^-10). Right-half negatives would give log(1 + k).
+  const torch::Tensor q_right = torch::tensor({0.0f, 1.0f}).view({1, 2});
+  EXPECT_NEAR(NormalHardNegativeLoss(q_right, f, nq, in, uv, k, 4.0, 0.1).item<double>(),
+              std::log1p(k * std::exp(-10.0)), 1e-5);
+  // A query that prefers the look-alike pixels is penalised: log(1 + k e^10).
+  const torch::Tensor q_left = torch::tensor({1.0f, 0.0f}).view({1, 2});
+  EXPECT_NEAR(NormalHardNegativeLoss(q_left, f, nq, in, uv, k, 4.0, 0.1).item<double>(),
+              std::log1p(k * std::exp(10.0)), 1e-3);
+  // With the query's normal b, the look-alikes are right-half pixels >= 4 px from the truth.
+  const torch::Tensor nb = torch::tensor({0.0f, s, c}).view({1, 3});
+  EXPECT_NEAR(NormalHardNegativeLoss(q_right, f, nb, in, uv, k, 4.0, 0.1).item<double>(), std::log1p(k), 1e-5);
+  // Gradient reaches the features.
+  torch::Tensor qg = q_right.clone().requires_grad_(true);
+  NormalHardNegativeLoss(qg, f, nq, in, uv, k, 4.0, 0.1).backward();
+  EXPECT_TRUE(qg.grad().defined());
+}
+
 TEST(FeatureNet, LoadErrors) {
   EXPECT_THROW(LoadFeatureNet("/nonexistent/model.pt"), std::runtime_error);
   FeatureNetOptions bad;

@@ -273,6 +273,9 @@ std::string FeatureTrainOptions::Check() const {
   if (!(local_negative_weight >= 0.0)) return "local_negative_weight must be >= 0";
   if (local_negative_radius < 1) return "local_negative_radius must be >= 1";
   if (!(negative_exclusion_px >= 0.0)) return "negative_exclusion_px must be >= 0";
+  if (!(hard_negative_weight >= 0.0)) return "hard_negative_weight must be >= 0";
+  if (hard_negative_count < 1) return "hard_negative_count must be >= 1";
+  if (!(hard_negative_min_px >= 0.0)) return "hard_negative_min_px must be >= 0";
   if (!(scale_min > 0 && scale_min <= scale_max)) return "need 0 < scale_min <= scale_max";
   if (threads < 1) return "threads must be >= 1";
   return "";
@@ -335,6 +338,15 @@ FeatureTrainReport TrainLoop(int in_channels, const std::function<Sample(std::mt
         loss = loss + o.local_negative_weight * 0.5 *
                           (LocalNegativeLoss(q1, f[b + i], batch[i].uv2, o.local_negative_radius, o.temperature) +
                            LocalNegativeLoss(q2, f[i], batch[i].uv1, o.local_negative_radius, o.temperature));
+      }
+      if (o.hard_negative_weight > 0.0 && in_channels == 3) {
+        const torch::Tensor n1 = SampleFeatures(batch[i].in1, batch[i].uv1).detach();
+        const torch::Tensor n2 = SampleFeatures(batch[i].in2, batch[i].uv2).detach();
+        loss = loss + o.hard_negative_weight * 0.5 *
+                          (NormalHardNegativeLoss(q1, f[b + i], n1, batch[i].in2, batch[i].uv2, o.hard_negative_count,
+                                                  o.hard_negative_min_px, o.temperature) +
+                           NormalHardNegativeLoss(q2, f[i], n2, batch[i].in1, batch[i].uv1, o.hard_negative_count,
+                                                  o.hard_negative_min_px, o.temperature));
       }
     }
     loss = loss / static_cast<double>(b);
@@ -445,6 +457,34 @@ torch::Tensor InfoNceLoss(const torch::Tensor& f1, const torch::Tensor& f2, cons
   logits = logits.masked_fill(drop, -1e9);
   const torch::Tensor target = torch::arange(n, torch::kLong);
   return 0.5 * (F::cross_entropy(logits, target) + F::cross_entropy(logits.t(), target));
+}
+
+torch::Tensor NormalHardNegativeLoss(const torch::Tensor& q, const torch::Tensor& f, const torch::Tensor& n_query,
+                                     const torch::Tensor& in_other, const torch::Tensor& uv, int k, double min_dist_px,
+                                     double temperature) {
+  const int64_t H = in_other.size(1), W = in_other.size(2), n = uv.size(0);
+  torch::Tensor pos;
+  {
+    torch::NoGradGuard no_grad;
+    const torch::Tensor nn = in_other.reshape({3, -1});                               // 3 x HW
+    const torch::Tensor valid = nn.norm(2, 0) > 0.5;                                   // HW
+    torch::Tensor cos = torch::matmul(F::normalize(n_query, F::NormalizeFuncOptions().dim(1)),
+                                      F::normalize(nn, F::NormalizeFuncOptions().dim(0)));  // N x HW
+    const torch::Tensor ys = torch::arange(H, torch::kFloat) + 0.5, xs = torch::arange(W, torch::kFloat) + 0.5;
+    const torch::Tensor gx = xs.repeat({H}), gy = ys.repeat_interleave(W);            // HW
+    const torch::Tensor d2 = (gx.unsqueeze(0) - uv.select(1, 0).unsqueeze(1)).pow(2) +
+                             (gy.unsqueeze(0) - uv.select(1, 1).unsqueeze(1)).pow(2);  // N x HW
+    cos = cos.masked_fill(~valid.unsqueeze(0) | (d2 < min_dist_px * min_dist_px), -3.0);
+    const int64_t kk = std::min<int64_t>(k, H * W);
+    const torch::Tensor idx = std::get<1>(cos.topk(kk, 1)).reshape({-1});            // N kk
+    pos = torch::cat({uv.unsqueeze(1), torch::stack({gx.index_select(0, idx), gy.index_select(0, idx)}, 1).view({n, kk, 2})},
+                     1)
+              .view({-1, 2});                                                          // N (kk + 1) x 2
+  }
+  const int64_t kk = pos.size(0) / n - 1;
+  const torch::Tensor fs = SampleFeatureMap(f, pos).view({n, kk + 1, -1});            // N x (kk + 1) x D
+  const torch::Tensor logits = (fs * q.unsqueeze(1)).sum(2) / temperature;            // N x (kk + 1)
+  return F::cross_entropy(logits, torch::zeros({n}, torch::kLong));
 }
 
 torch::Tensor LocalNegativeLoss(const torch::Tensor& q, const torch::Tensor& f, const torch::Tensor& uv, int radius,

@@ -53,6 +53,16 @@ struct FeatureTrainOptions {
   // the plain loss pushes apart neighbours a pixel away, finer than the 3 px the matcher is
   // judged by. 0 = every other correspondence is a negative (the plain InfoNCE).
   double negative_exclusion_px = 0.0;
+  // Normal-similarity hard negatives (normal kind only): for each correspondence the
+  // hard_negative_count pixels of the other view whose *input* normal (distorted, as the network
+  // sees it) is most similar to the query's own input normal, at least hard_negative_min_px from
+  // its true position, join its positive as negatives (cross-entropy, target the true position),
+  // weighted by hard_negative_weight. The matcher's correct matches lean toward pixels whose raw
+  // normals look alike (docs/matching.md, "Normal-similarity hard negatives"); these are those
+  // pixels. 0 = off.
+  double hard_negative_weight = 0.0;
+  int hard_negative_count = 16;
+  double hard_negative_min_px = 4.0;
   bool gbr_augmentation = true;      // distort each view's normals by a random GBR
   // Normal kind: every network input (after augmentation) is brought to its canonical GBR
   // (core/gbr.h CanonicalGbr), and the saved model says so (FeatureNetOptions).

@@ -397,8 +397,11 @@ TEST(MatcherRendered, SilhouetteWidthsOfARenderedPairAndTheRetry) {
   ASSERT_EQ(retried.silhouette_answers.size(), static_cast<size_t>(retried.silhouette_retries + 1));
   EXPECT_EQ(retried.silhouette_answers[0].mismatch, plain.silhouette_mismatch);  // the first answer is the plain one
   EXPECT_EQ(retried.silhouette_answers[retried.silhouette_candidate].mismatch, retried.silhouette_mismatch);
-  for (const MatchResult::SilhouetteAnswer& a : retried.silhouette_answers)
-    if (a.refined && a.mismatch >= 0.0) EXPECT_GE(a.mismatch, retried.silhouette_mismatch);  // the smallest was kept
+  for (const MatchResult::SilhouetteAnswer& a : retried.silhouette_answers) {
+    if (a.refined && a.mismatch >= 0.0) {
+      EXPECT_GE(a.mismatch, retried.silhouette_mismatch);  // the smallest was kept
+    }
+  }
   EXPECT_TRUE(passed.silhouette_answers.empty());
   EXPECT_GE(retried.time_match_s, plain.time_match_s);  // the retries' times are counted
 }
