@@ -20,6 +20,9 @@ import sys
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from silhouette_widths import euler as zxz  # (phi, eta, theta) with eta in [0, 180]
+
 
 def rz(a):
     c, s = math.cos(a), math.sin(a)
@@ -29,11 +32,6 @@ def rz(a):
 def rx(a):
     c, s = math.cos(a), math.sin(a)
     return np.array([[1, 0, 0], [0, c, -s], [0, s, c]], float)
-
-
-def zxz(R):
-    eta = math.acos(max(-1.0, min(1.0, R[2, 2])))
-    return math.atan2(R[0, 2], -R[1, 2]), eta, math.atan2(-R[2, 0], R[2, 1])
 
 
 def wrap_deg(a):
