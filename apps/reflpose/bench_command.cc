@@ -123,6 +123,7 @@ struct BenchMatchArgs {
   double align_sreg_exponent = MatchPipelineOptions{}.rm_align.sreg_exponent;
   double refine_sreg_exponent = MatchPipelineOptions{}.rm_align.refine_sreg_exponent;
   bool align_radial_gain = MatchPipelineOptions{}.rm_align.radial_gain;
+  double align_diff_cap = -1.0;  // < 0: the library's default (RmAlignOptions::diff_cap)
   int rm_size = MatchPipelineOptions{}.rm.size;
   uint64_t ransac_seed = SolverOptions{}.step1.ransac.seed;
   bool second_step1 = false;
@@ -251,6 +252,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.rm_align.sreg_exponent = a.align_sreg_exponent;
   o.matcher.rm_align.refine_sreg_exponent = a.refine_sreg_exponent;
   o.matcher.rm_align.radial_gain = a.align_radial_gain;
+  if (a.align_diff_cap >= 0.0) o.matcher.rm_align.diff_cap = a.align_diff_cap;
   o.matcher.rm.size = a.rm_size;
   o.matcher.dense_rows_in_refinement = a.dense_rows_in_refinement;
   o.matcher.dense_rows_for_solver = a.dense_rows_for_solver;
@@ -259,6 +261,9 @@ void RunBenchMatch(const BenchMatchArgs& a) {
                                                               : RmAlignScore::kAbsDifference;
   if (a.align_radial_gain && o.matcher.rm_align.score != RmAlignScore::kAbsDifference) {
     throw CommandError("--align-radial-gain applies to --align-score absdiff only (got " + a.align_score + ")");
+  }
+  if (a.align_diff_cap > 0.0 && (o.matcher.rm_align.score != RmAlignScore::kAbsDifference || a.align_radial_gain)) {
+    throw CommandError("--align-diff-cap applies to --align-score absdiff without --align-radial-gain only");
   }
   o.distort = !a.no_distort;
   o.noise_deg = a.noise;
@@ -761,6 +766,7 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--ransac-min-iterations", m->ransac_min_iterations, "step 1's RANSAC: hypotheses at least, before early stopping")->capture_default_str();
   ms->add_option("--ransac-max-iterations", m->ransac_max_iterations, "step 1's RANSAC: hypotheses at most")->capture_default_str();
   ms->add_option("--ransac-seed", m->ransac_seed, "step 1's RANSAC seed (the matcher's step 1 and the solve)")->capture_default_str();
+  ms->add_option("--align-diff-cap", m->align_diff_cap, "align matcher (absdiff score, without --align-radial-gain or the normal mix): cap each texel's log difference at this before the RMS (0 = off; default " + std::to_string(RmAlignOptions{}.diff_cap).substr(0, 4) + ")")->check(CLI::NonNegativeNumber);
   ms->add_flag("--align-radial-gain,!--no-align-radial-gain", m->align_radial_gain, "align matcher (absdiff score): remove a Fresnel-like gain of -n_z shared by both RMs before scoring")->capture_default_str();
   ms->add_option("--refine-sreg-exponent", m->refine_sreg_exponent, "align matcher: exponent of the s_reg prior during the refinement")->check(kNonNegative)->capture_default_str();
   ms->add_option("--out", m->out, "per-pair JSON");

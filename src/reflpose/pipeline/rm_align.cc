@@ -77,6 +77,9 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   Eigen::Vector2d zd = Eigen::Vector2d::Zero();
   const bool mix = o.normal_transfer_mix && o.score == RmAlignScore::kAbsDifference;
   double sdd = 0.0, sed = 0.0;  // mix: sums of d^2 and (x - y_M) d, d = y_N - y_M
+  const bool capped = o.diff_cap > 0.0 && o.score == RmAlignScore::kAbsDifference && !radial && !mix;
+  const double cap2 = o.diff_cap * o.diff_cap;
+  double scap = 0.0;  // capped: sum of min(d^2, cap^2)
   int n = 0;
   const Transfer transfer(g1, R21, g2);
   for (size_t k = 0; k < t1.size(); ++k) {
@@ -105,6 +108,7 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
     for (int ch = 0; ch < 3; ++ch) {
       const double x = t1[k].value(ch), y = std::log1p(std::max(e(ch), 0.0) / c2);
       sx += x; sy += y; sxx += x * x; syy += y * y; sxy += x * y;
+      if (capped) scap += std::min((x - y) * (x - y), cap2);
       if (radial) zd += z * (x - y);
       if (mix) {
         const double d = std::log1p(std::max(en(ch), 0.0) / c2) - y;
@@ -123,7 +127,7 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   const double prior = std::pow(GbrRegularizer(g1, g2), o.sreg_exponent);
   if (o.score == RmAlignScore::kAbsDifference) {
     // Both views see one environment through one camera: no gain or offset between them.
-    double ss = sxx - 2 * sxy + syy;
+    double ss = capped ? scap : sxx - 2 * sxy + syy;
     // Minus the part of the differences a gain shared by both views explains: a(cos1) - a(cos2)
     // with a(c) = k1 (1 - c)^2 + k2 (1 - c)^5 (Fresnel: both views see one material).
     if (radial && zz.determinant() > 1e-12 * (1.0 + zz.squaredNorm())) ss -= zd.dot(zz.ldlt().solve(zd));

@@ -146,6 +146,42 @@ TEST_F(RmAlignSpheres, RadialGainRemovesARimBrighteningFixedToTheCamera) {
   }
 }
 
+// A few texels of view 1's map far too bright (a sharp light's interpolation error, a hot
+// pixel): without the cap they dominate the RMS even at the true transfer; with diff_cap their
+// squared difference counts at most cap^2 and the score at the truth stays near the clean one.
+TEST_F(RmAlignSpheres, DiffCapKeepsAFewHotTexelsFromDecidingTheScore) {
+  RmGrid hot = rm1;
+  int k = 0, changed = 0;
+  for (int i = 0; i < hot.size(); ++i) {
+    for (int j = 0; j < hot.size(); ++j) {
+      if (!hot.InDisk(i, j) || hot.confidence.at(j, i) < 0.3f || (k++ % 40) != 0) continue;
+      for (int ch = 0; ch < 3; ++ch) hot.rgb.at(j, i, ch) *= 1000.0f;
+      ++changed;
+    }
+  }
+  ASSERT_GT(changed, 50);
+  RmAlignOptions plain, capped;
+  plain.diff_cap = 0.0;  // (the default caps at 3)
+  capped.diff_cap = 0.5;
+  const double clean_plain = RmAlignmentScore(rm1, rm2, g1, R21, g2, plain);
+  const double clean_capped = RmAlignmentScore(rm1, rm2, g1, R21, g2, capped);
+  const double hot_plain = RmAlignmentScore(hot, rm2, g1, R21, g2, plain);
+  const double hot_capped = RmAlignmentScore(hot, rm2, g1, R21, g2, capped);
+  std::printf("score at the truth: clean %.3f / %.3f, hot texels %.3f / %.3f (plain / capped)\n", clean_plain,
+              clean_capped, hot_plain, hot_capped);
+  // On clean maps the cap changes almost nothing (the differences are small)...
+  EXPECT_NEAR(clean_capped, clean_plain, 0.01);
+  // ...the hot texels (1 in 40, log difference ~ 6.9) cost the plain score most of its value,
+  // the capped one at most sqrt(1/40) x 0.5 = 0.08.
+  EXPECT_LT(hot_plain, clean_plain - 0.5);
+  EXPECT_GT(hot_capped, clean_capped - 0.09);
+  const RmAlignResult a = AlignRmsOverEta(m, hot, rm2, capped);
+  ASSERT_TRUE(a.ok);
+  const auto d = DecomposeG21(m.G21, m.angles.phi, a.eta, m.angles.theta);
+  ASSERT_TRUE(d.has_value());
+  EXPECT_LT(RotationErrorDeg(d->R21, R21), 0.5);
+}
+
 // The mirror / normal mix (normal_transfer_mix, and through its weight auto_mix_weight): on
 // mirror spheres its fitted weight stays small and eta is found; a strong diffuse base that
 // follows the world normal (added to both maps) raises the weight, which is what the matcher's
