@@ -9,8 +9,12 @@ more than 0.5 deg (docs/matching.md).
 """
 import json
 import math
+import os
 import statistics
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from where_errors import err  # the rotation error, unresolved = infinite
 
 
 def load(path):
@@ -18,7 +22,7 @@ def load(path):
         pairs = json.load(open(path))["pairs"]
     except (OSError, ValueError, KeyError) as e:
         raise SystemExit(f"compare_runs: {path}: {e}")
-    return {p["pair"]: (p["rotation_error_deg"] if p.get("solved") else math.inf) for p in pairs}
+    return {p["pair"]: err(p) for p in pairs}
 
 
 def main():
