@@ -124,6 +124,9 @@ struct BenchMatchArgs {
   double refine_sreg_exponent = MatchPipelineOptions{}.rm_align.refine_sreg_exponent;
   bool align_radial_gain = MatchPipelineOptions{}.rm_align.radial_gain;
   double align_diff_cap = -1.0;  // < 0: the library's default (RmAlignOptions::diff_cap)
+  double rm_normal_smooth = -1.0;  // < 0: the library's default (RmEstimateOptions::normal_smooth_sigma)
+  double normal_smooth = -1.0;     // < 0: the library's default (MatchPipelineOptions::normal_smooth_sigma)
+  bool align_symmetric = false;
   int rm_size = MatchPipelineOptions{}.rm.size;
   uint64_t ransac_seed = SolverOptions{}.step1.ransac.seed;
   bool second_step1 = false;
@@ -253,6 +256,8 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.rm_align.refine_sreg_exponent = a.refine_sreg_exponent;
   o.matcher.rm_align.radial_gain = a.align_radial_gain;
   if (a.align_diff_cap >= 0.0) o.matcher.rm_align.diff_cap = a.align_diff_cap;
+  if (a.rm_normal_smooth >= 0.0) o.matcher.rm.normal_smooth_sigma = a.rm_normal_smooth;
+  if (a.normal_smooth >= 0.0) o.matcher.normal_smooth_sigma = a.normal_smooth;
   o.matcher.rm.size = a.rm_size;
   o.matcher.dense_rows_in_refinement = a.dense_rows_in_refinement;
   o.matcher.dense_rows_for_solver = a.dense_rows_for_solver;
@@ -264,6 +269,10 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   }
   if (a.align_diff_cap > 0.0 && (o.matcher.rm_align.score != RmAlignScore::kAbsDifference || a.align_radial_gain)) {
     throw CommandError("--align-diff-cap applies to --align-score absdiff without --align-radial-gain only");
+  }
+  if (a.align_symmetric) {
+    if (o.matcher.rm_align.score != RmAlignScore::kAbsDifference) throw CommandError("--align-symmetric applies to --align-score absdiff only");
+    o.matcher.rm_align.symmetric = true;
   }
   o.distort = !a.no_distort;
   o.noise_deg = a.noise;
@@ -766,7 +775,10 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--ransac-min-iterations", m->ransac_min_iterations, "step 1's RANSAC: hypotheses at least, before early stopping")->capture_default_str();
   ms->add_option("--ransac-max-iterations", m->ransac_max_iterations, "step 1's RANSAC: hypotheses at most")->capture_default_str();
   ms->add_option("--ransac-seed", m->ransac_seed, "step 1's RANSAC seed (the matcher's step 1 and the solve)")->capture_default_str();
-  ms->add_option("--align-diff-cap", m->align_diff_cap, "align matcher (absdiff score, without --align-radial-gain or the normal mix): cap each texel's log difference at this before the RMS (0 = off; default " + std::to_string(RmAlignOptions{}.diff_cap).substr(0, 4) + ")")->check(CLI::NonNegativeNumber);
+  ms->add_option("--align-diff-cap", m->align_diff_cap, "align matcher (absdiff score, without --align-radial-gain): cap each texel's log difference at this before the RMS (0 = off; default " + std::to_string(RmAlignOptions{}.diff_cap).substr(0, 4) + ")")->check(CLI::NonNegativeNumber);
+  ms->add_flag("--align-symmetric", m->align_symmetric, "align matcher (absdiff score): score each transfer in both directions (view 1's texels in view 2's map and back) and average");
+  ms->add_option("--normal-smooth", m->normal_smooth, "matcher: smooth each crop's normals by a Gaussian of this sigma [working px] within the mask before the features, step 1 and the RMs (0 = off; default " + std::to_string(MatchPipelineOptions{}.normal_smooth_sigma).substr(0, 4) + ")")->check(CLI::NonNegativeNumber);
+  ms->add_option("--rm-normal-smooth", m->rm_normal_smooth, "RM estimation: smooth the normals by a Gaussian of this sigma [working px] within the mask before splatting (0 = off; default " + std::to_string(RmEstimateOptions{}.normal_smooth_sigma).substr(0, 4) + ")")->check(CLI::NonNegativeNumber);
   ms->add_flag("--align-radial-gain,!--no-align-radial-gain", m->align_radial_gain, "align matcher (absdiff score): remove a Fresnel-like gain of -n_z shared by both RMs before scoring")->capture_default_str();
   ms->add_option("--refine-sreg-exponent", m->refine_sreg_exponent, "align matcher: exponent of the s_reg prior during the refinement")->check(kNonNegative)->capture_default_str();
   ms->add_option("--out", m->out, "per-pair JSON");

@@ -318,8 +318,12 @@ MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipe
   ValidateViewInput(v2, "view 2", o.min_mask_pixels);
   Crop crop1, crop2;
   auto t = std::chrono::steady_clock::now();
-  const ViewInput c1 = CropView(v1, o.work_size, o.margin, &crop1);
-  const ViewInput c2 = CropView(v2, o.work_size, o.margin, &crop2);
+  ViewInput c1 = CropView(v1, o.work_size, o.margin, &crop1);
+  ViewInput c2 = CropView(v2, o.work_size, o.margin, &crop2);
+  if (o.normal_smooth_sigma > 0.0) {
+    c1.normals = SmoothNormalsInMask(c1.normals, c1.mask, o.normal_smooth_sigma, o.rm.min_coverage);
+    c2.normals = SmoothNormalsInMask(c2.normals, c2.mask, o.normal_smooth_sigma, o.rm.min_coverage);
+  }
   const double time_crop = Since(t);
 
   t = std::chrono::steady_clock::now();

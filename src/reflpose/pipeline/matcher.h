@@ -41,6 +41,10 @@ struct Crop {
 struct MatchPipelineOptions {
   int work_size = 128;           // working resolution (divisible by 8)
   double margin = 0.05;          // crop margin around the mask's bounding box (REFERENCE: 5%)
+  // > 0 (MatchViews): each crop's normals are smoothed within the mask by a Gaussian of this sigma
+  // [working px] (rmap/estimate.h SmoothNormalsInMask) before everything else: the features, step
+  // 1's rows and depths and the RMs see the smoothed map. 0 = the normals as given.
+  double normal_smooth_sigma = 0.0;
   std::string normal_model;      // normal-map feature extractor (.pt)
   // The normal_model already loaded (e.g. once for the estimate's rounds): used instead of
   // loading normal_model per call. Not for concurrent calls (SetScales changes it).

@@ -77,9 +77,10 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   Eigen::Vector2d zd = Eigen::Vector2d::Zero();
   const bool mix = o.normal_transfer_mix && o.score == RmAlignScore::kAbsDifference;
   double sdd = 0.0, sed = 0.0;  // mix: sums of d^2 and (x - y_M) d, d = y_N - y_M
-  const bool capped = o.diff_cap > 0.0 && o.score == RmAlignScore::kAbsDifference && !radial && !mix;
+  const bool capped = o.diff_cap > 0.0 && o.score == RmAlignScore::kAbsDifference && !radial;
   const double cap2 = o.diff_cap * o.diff_cap;
-  double scap = 0.0;  // capped: sum of min(d^2, cap^2)
+  double scap = 0.0;  // capped (without the mix): sum of min(d^2, cap^2)
+  std::vector<std::array<double, 2>> mix_terms;  // capped with the mix: (x - y_M, y_N - y_M) per texel and channel
   int n = 0;
   const Transfer transfer(g1, R21, g2);
   for (size_t k = 0; k < t1.size(); ++k) {
@@ -108,12 +109,13 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
     for (int ch = 0; ch < 3; ++ch) {
       const double x = t1[k].value(ch), y = std::log1p(std::max(e(ch), 0.0) / c2);
       sx += x; sy += y; sxx += x * x; syy += y * y; sxy += x * y;
-      if (capped) scap += std::min((x - y) * (x - y), cap2);
+      if (capped && !mix) scap += std::min((x - y) * (x - y), cap2);
       if (radial) zd += z * (x - y);
       if (mix) {
         const double d = std::log1p(std::max(en(ch), 0.0) / c2) - y;
         sdd += d * d;
         sed += (x - y) * d;
+        if (capped) mix_terms.push_back({x - y, d});
       }
     }
     ++n;
@@ -127,7 +129,7 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   const double prior = std::pow(GbrRegularizer(g1, g2), o.sreg_exponent);
   if (o.score == RmAlignScore::kAbsDifference) {
     // Both views see one environment through one camera: no gain or offset between them.
-    double ss = capped ? scap : sxx - 2 * sxy + syy;
+    double ss = capped && !mix ? scap : sxx - 2 * sxy + syy;
     // Minus the part of the differences a gain shared by both views explains: a(cos1) - a(cos2)
     // with a(c) = k1 (1 - c)^2 + k2 (1 - c)^5 (Fresnel: both views see one material).
     if (radial && zz.determinant() > 1e-12 * (1.0 + zz.squaredNorm())) ss -= zd.dot(zz.ldlt().solve(zd));
@@ -136,6 +138,13 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
       const double w = std::clamp(sed / sdd, 0.0, 1.0);
       ss += -2.0 * w * sed + w * w * sdd;
       sc.mix_w = w;
+      if (capped) {  // the least-squares weight, then the capped differences from the mixed value
+        ss = 0.0;
+        for (const auto& md : mix_terms) ss += std::min((md[0] - w * md[1]) * (md[0] - w * md[1]), cap2);
+      }
+    } else if (mix && capped) {
+      ss = 0.0;
+      for (const auto& md : mix_terms) ss += std::min(md[0] * md[0], cap2);
     }
     sc.corr = prior * (1.0 - std::sqrt(std::max(ss, 0.0) / N));
     return sc;
@@ -150,11 +159,28 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   return sc;
 }
 
+// RmAlignOptions::symmetric: view 2's texels, scored in view 1's map through the inverse transfer.
+struct ReverseTexels {
+  const std::vector<Texel>* t2 = nullptr;
+  const RmGrid* rm1 = nullptr;
+};
+
+// ScoreTransfer, averaged with the reverse direction's score where `rev` is given (absdiff only;
+// no score when either direction has none).
+EtaScore ScoreBoth(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std::vector<Texel>& t1, const RmGrid& rm2,
+                   double c2, const RmAlignOptions& o, std::vector<std::pair<int, Vec3>>* pairs, const ReverseTexels* rev) {
+  EtaScore a = ScoreTransfer(g1, R21, g2, t1, rm2, c2, o, pairs);
+  if (rev == nullptr || rev->t2 == nullptr || o.score != RmAlignScore::kAbsDifference || a.corr <= -1.0) return a;
+  const EtaScore b = ScoreTransfer(g2, R21.transpose(), g1, *rev->t2, *rev->rm1, c2, o, nullptr);
+  a.corr = b.corr <= -1.0 ? -1.0 : 0.5 * (a.corr + b.corr);
+  return a;
+}
+
 EtaScore Score(const Step1Model& m, double eta, const std::vector<Texel>& t1, const RmGrid& rm2, double c2,
-               const RmAlignOptions& o, std::vector<std::pair<int, Vec3>>* pairs) {
+               const RmAlignOptions& o, std::vector<std::pair<int, Vec3>>* pairs, const ReverseTexels* rev = nullptr) {
   const auto d = DecomposeG21(m.G21, m.angles.phi, eta, m.angles.theta);
   if (!d || !o.gbr_bounds.Contains(d->g1) || !o.gbr_bounds.Contains(d->g2)) return EtaScore{};
-  return ScoreTransfer(d->g1, d->R21, d->g2, t1, rm2, c2, o, pairs);
+  return ScoreBoth(d->g1, d->R21, d->g2, t1, rm2, c2, o, pairs, rev);
 }
 
 // The reflection rows of one transfer: every floor(pairs / max_corrs)-th co-observed texel pair.
@@ -405,13 +431,17 @@ RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1_in, const R
   double c2 = 1.0;
   const std::vector<Texel> t1 = SampleTexels(rm1, rm2, o, &c2, o.max_texels, maps.c);
   if (t1.empty()) return r;
+  double c_rev = 1.0;
+  const std::vector<Texel> t2 = o.symmetric ? SampleTexels(rm2, rm1, o, &c_rev, o.max_texels, c2) : std::vector<Texel>{};
+  const ReverseTexels rev_data{&t2, &rm1};
+  const ReverseTexels* rev = t2.empty() ? nullptr : &rev_data;
 
   const int nc = static_cast<int>(std::lround(360.0 / o.coarse_step_deg));
   r.sweep.assign(nc, -1.0);
   // Every eta is scored independently (in parallel); the best is then taken in eta order.
   std::vector<EtaScore> coarse(nc);
 #pragma omp parallel for schedule(static)
-  for (int k = 0; k < nc; ++k) coarse[k] = Score(m, DegToRad(k * o.coarse_step_deg), t1, rm2, c2, o, nullptr);
+  for (int k = 0; k < nc; ++k) coarse[k] = Score(m, DegToRad(k * o.coarse_step_deg), t1, rm2, c2, o, nullptr, rev);
   int best = -1;
   for (int k = 0; k < nc; ++k) {
     r.sweep[k] = coarse[k].corr;
@@ -424,7 +454,7 @@ RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1_in, const R
   for (double e = best_eta - o.coarse_step_deg; e <= best_eta + o.coarse_step_deg + 1e-9; e += o.fine_step_deg) fine_etas.push_back(e);
   std::vector<double> fine(fine_etas.size());
 #pragma omp parallel for schedule(static)
-  for (int k = 0; k < static_cast<int>(fine_etas.size()); ++k) fine[k] = Score(m, DegToRad(fine_etas[k]), t1, rm2, c2, o, nullptr).corr;
+  for (int k = 0; k < static_cast<int>(fine_etas.size()); ++k) fine[k] = Score(m, DegToRad(fine_etas[k]), t1, rm2, c2, o, nullptr, rev).corr;
   for (size_t k = 0; k < fine_etas.size(); ++k) {
     if (fine[k] > best_c) { best_c = fine[k]; best_eta = fine_etas[k]; }
   }
@@ -435,7 +465,7 @@ RmAlignResult AlignRmsOverEta(const Step1Model& m, const RmGrid& rm1_in, const R
   }
   best_eta = std::fmod(best_eta + 360.0, 360.0);
   std::vector<std::pair<int, Vec3>> pairs;
-  const EtaScore sc = Score(m, DegToRad(best_eta), t1, rm2, c2, o, &pairs);
+  const EtaScore sc = Score(m, DegToRad(best_eta), t1, rm2, c2, o, &pairs, rev);
   r.ok = sc.corr > -1.0;
   r.eta = DegToRad(best_eta);
   r.correlation = sc.corr;
@@ -457,6 +487,11 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
   double c2 = 1.0;
   const std::vector<Texel> t_search = SampleTexels(rm1, rm2, o, &c2, o.refine_texels, maps.c);
   if (t_search.empty()) return sweep;
+  double c_rev = 1.0;
+  const std::vector<Texel> t2_search =
+      o.symmetric ? SampleTexels(rm2, rm1, o, &c_rev, o.refine_texels, c2) : std::vector<Texel>{};
+  const ReverseTexels rev_search{&t2_search, &rm1};
+  const ReverseTexels* rev = t2_search.empty() ? nullptr : &rev_search;
   // An even subsample of the pixel + 3D rows for the search.
   Correspondences rows;
   const size_t rstride = std::max<size_t>(1, in.rows->pixel_normal.size() / std::max(1, o.refine_rows));
@@ -479,7 +514,7 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
     Gbr g1, g2;
     unpack(x, &R, &g1, &g2);
     if (!o.gbr_bounds.Contains(g1) || !o.gbr_bounds.Contains(g2)) return -10.0;
-    const double rm = ScoreTransfer(g1, R, g2, t_search, rm2, c2, search_options, nullptr).corr;
+    const double rm = ScoreBoth(g1, R, g2, t_search, rm2, c2, search_options, nullptr, rev).corr;
     if (rm <= -1.0) return -5.0;
     Step1Model m;
     if (!ModelOfTransfer(R, g1, g2, rows, &m)) return -5.0;

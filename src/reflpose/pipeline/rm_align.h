@@ -59,12 +59,17 @@ struct RmAlignOptions {
                                  // gain shared by both views' maps, k1 (1 - c)^2 + k2 (1 - c)^5 of each
                                  // texel's undistorted -n_z (a Fresnel rim is fixed to the camera and
                                  // pulls the sweep toward eta = 0)
-  // > 0 (kAbsDifference, without radial_gain or normal_transfer_mix): each texel's squared
-  // difference of log(1 + E / c) is capped at diff_cap^2 before the RMS, so that a few texels of a
-  // bright, sharp light (large values, large interpolation errors even at the true transfer) do not
-  // decide the score. Default 3 (chosen on the validation split, docs/matching.md "A cap on the RM
+  // > 0 (kAbsDifference, without radial_gain): each texel's squared difference of log(1 + E / c)
+  // is capped at diff_cap^2 before the RMS, so that a few texels of a bright, sharp light (large
+  // values, large interpolation errors even at the true transfer) do not decide the score. With
+  // normal_transfer_mix the weight w is the uncapped least-squares fit and the differences from the
+  // mixed value are capped. Default 3 (chosen on the validation split, docs/matching.md "A cap on the RM
   // score's differences"); 0 = off.
   double diff_cap = 3.0;
+  // kAbsDifference: the score of a transfer is the mean of view 1's texels scored in view 2's map and
+  // view 2's texels scored in view 1's map through the inverse transfer (the sweep and the
+  // refinement's search), so that neither map's support alone decides. Opt-in.
+  bool symmetric = false;
   // Refinement (RefineRmAlignment): a local search of all nine parameters (phi, eta, theta,
   // both GBRs) for the best sum of the RM agreement and step 1's soft pixel + 3D score.
   bool refine = true;

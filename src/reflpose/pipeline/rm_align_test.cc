@@ -70,6 +70,22 @@ TEST_F(RmAlignSpheres, RecoversEtaFromTheRmsAgreement) {
   }
 }
 
+// The symmetric score (view 1's texels in view 2's map and view 2's in view 1's, averaged)
+// finds the same eta, with a clear peak, in both orders of the views.
+TEST_F(RmAlignSpheres, SymmetricScoreRecoversEta) {
+  RmAlignOptions o;
+  o.symmetric = true;
+  const RmAlignResult a = AlignRmsOverEta(m, rm1, rm2, o);
+  const auto answer = a.ok ? DecomposeG21(m.G21, m.angles.phi, a.eta, m.angles.theta) : std::nullopt;
+  EXPECT_LT(answer ? RotationErrorDeg(answer->R21, R21) : 180.0, 0.5);
+  EXPECT_GT(a.correlation, 0.95);
+  EXPECT_LT(a.second_best, a.correlation - 0.05);
+  // At the true transfer the forward and the reverse scores agree on clean maps.
+  const double forward = RmAlignmentScore(rm1, rm2, g1, R21, g2, RmAlignOptions{});
+  const double reverse = RmAlignmentScore(rm2, rm1, g2, R21.transpose(), g1, RmAlignOptions{});
+  EXPECT_NEAR(forward, reverse, 0.02);
+}
+
 TEST_F(RmAlignSpheres, EveryScoreRecoversEtaAndConcordanceRejectsAFlatMap) {
   for (RmAlignScore score : {RmAlignScore::kAbsDifference, RmAlignScore::kCorrelation, RmAlignScore::kConcordance}) {
     RmAlignOptions o;
@@ -160,26 +176,31 @@ TEST_F(RmAlignSpheres, DiffCapKeepsAFewHotTexelsFromDecidingTheScore) {
     }
   }
   ASSERT_GT(changed, 50);
-  RmAlignOptions plain, capped;
-  plain.diff_cap = 0.0;  // (the default caps at 3)
-  capped.diff_cap = 0.5;
-  const double clean_plain = RmAlignmentScore(rm1, rm2, g1, R21, g2, plain);
-  const double clean_capped = RmAlignmentScore(rm1, rm2, g1, R21, g2, capped);
-  const double hot_plain = RmAlignmentScore(hot, rm2, g1, R21, g2, plain);
-  const double hot_capped = RmAlignmentScore(hot, rm2, g1, R21, g2, capped);
-  std::printf("score at the truth: clean %.3f / %.3f, hot texels %.3f / %.3f (plain / capped)\n", clean_plain,
-              clean_capped, hot_plain, hot_capped);
-  // On clean maps the cap changes almost nothing (the differences are small)...
-  EXPECT_NEAR(clean_capped, clean_plain, 0.01);
-  // ...the hot texels (1 in 40, log difference ~ 6.9) cost the plain score most of its value,
-  // the capped one at most sqrt(1/40) x 0.5 = 0.08.
-  EXPECT_LT(hot_plain, clean_plain - 0.5);
-  EXPECT_GT(hot_capped, clean_capped - 0.09);
-  const RmAlignResult a = AlignRmsOverEta(m, hot, rm2, capped);
-  ASSERT_TRUE(a.ok);
-  const auto d = DecomposeG21(m.G21, m.angles.phi, a.eta, m.angles.theta);
-  ASSERT_TRUE(d.has_value());
-  EXPECT_LT(RotationErrorDeg(d->R21, R21), 0.5);
+  // Without and with the mirror / normal mix (its weight is fitted without the cap, the
+  // differences from the mixed value are capped).
+  for (const bool mix : {false, true}) {
+    RmAlignOptions plain, capped;
+    plain.diff_cap = 0.0;  // (the default caps at 3)
+    capped.diff_cap = 0.5;
+    plain.normal_transfer_mix = capped.normal_transfer_mix = mix;
+    const double clean_plain = RmAlignmentScore(rm1, rm2, g1, R21, g2, plain);
+    const double clean_capped = RmAlignmentScore(rm1, rm2, g1, R21, g2, capped);
+    const double hot_plain = RmAlignmentScore(hot, rm2, g1, R21, g2, plain);
+    const double hot_capped = RmAlignmentScore(hot, rm2, g1, R21, g2, capped);
+    std::printf("%s: score at the truth: clean %.3f / %.3f, hot texels %.3f / %.3f (plain / capped)\n",
+                mix ? "with the mix" : "without the mix", clean_plain, clean_capped, hot_plain, hot_capped);
+    // On clean maps the cap changes almost nothing (the differences are small)...
+    EXPECT_NEAR(clean_capped, clean_plain, 0.01);
+    // ...the hot texels (1 in 40, log difference ~ 6.9) cost the plain score most of its value,
+    // the capped one at most sqrt(1/40) x 0.5 = 0.08.
+    EXPECT_LT(hot_plain, clean_plain - 0.5);
+    EXPECT_GT(hot_capped, clean_capped - 0.09);
+    const RmAlignResult a = AlignRmsOverEta(m, hot, rm2, capped);
+    ASSERT_TRUE(a.ok);
+    const auto d = DecomposeG21(m.G21, m.angles.phi, a.eta, m.angles.theta);
+    ASSERT_TRUE(d.has_value());
+    EXPECT_LT(RotationErrorDeg(d->R21, R21), 0.5);
+  }
 }
 
 // The mirror / normal mix (normal_transfer_mix, and through its weight auto_mix_weight): on

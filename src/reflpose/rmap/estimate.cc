@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace reflpose {
 namespace {
@@ -21,6 +22,7 @@ struct Level {
 std::string RmEstimateOptions::Check() const {
   if (size < 4 || size > 4096) return "RM size must be in [4, 4096]";
   if (!(confidence_weight > 0.0)) return "confidence_weight must be > 0";
+  if (!(normal_smooth_sigma >= 0.0 && normal_smooth_sigma <= 50.0)) return "normal_smooth_sigma must be in [0, 50]";
   return "";
 }
 
@@ -102,6 +104,50 @@ void PushPullFill(const RmGrid& shape, Image* rgb, Image* weight) {
   }
 }
 
+Image SmoothNormalsInMask(const Image& normals, const Image& mask, double sigma, float min_coverage) {
+  Image out = normals;
+  if (!(sigma > 0.0)) return out;
+  const int w = normals.width, h = normals.height;
+  const int rad = std::max(1, static_cast<int>(std::ceil(3.0 * sigma)));
+  std::vector<double> g(2 * rad + 1);
+  for (int k = -rad; k <= rad; ++k) g[k + rad] = std::exp(-0.5 * k * k / (sigma * sigma));
+  // Unit normals (zero where not used), blurred separably; the weight is implicit in the sum's length.
+  std::vector<Vec3> a(size_t(w) * h, Vec3::Zero()), b(size_t(w) * h, Vec3::Zero());
+  std::vector<char> use(size_t(w) * h, 0);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const Vec3 n(normals.at(x, y, 0), normals.at(x, y, 1), normals.at(x, y, 2));
+      if (!(mask.at(x, y) >= min_coverage) || !n.allFinite() || n.norm() < 1e-6) continue;
+      a[size_t(y) * w + x] = n.normalized();
+      use[size_t(y) * w + x] = 1;
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      Vec3 acc = Vec3::Zero();
+      for (int k = -rad; k <= rad; ++k) {
+        const int xx = x + k;
+        if (xx >= 0 && xx < w) acc += g[k + rad] * a[size_t(y) * w + xx];
+      }
+      b[size_t(y) * w + x] = acc;
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (!use[size_t(y) * w + x]) continue;
+      Vec3 acc = Vec3::Zero();
+      for (int k = -rad; k <= rad; ++k) {
+        const int yy = y + k;
+        if (yy >= 0 && yy < h) acc += g[k + rad] * b[size_t(yy) * w + x];
+      }
+      if (acc.norm() < 1e-9) continue;
+      acc.normalize();
+      for (int c = 0; c < 3; ++c) out.at(x, y, c) = static_cast<float>(acc(c));
+    }
+  }
+  return out;
+}
+
 RmGrid EstimateRm(const Image& normals, const Image& radiance, const Image& mask,
                   const RmEstimateOptions& o) {
   const std::string bad = o.Check();
@@ -118,6 +164,12 @@ RmGrid EstimateRm(const Image& normals, const Image& radiance, const Image& mask
   }
   RmGrid out = MakeRmGrid(o.layout, o.size);
   Image acc(o.size, o.size, 3, 0.0f), wacc(o.size, o.size, 1, 0.0f);
+  Image smoothed_image;
+  const Image* smoothed = nullptr;
+  if (o.normal_smooth_sigma > 0.0) {
+    smoothed_image = SmoothNormalsInMask(normals, mask, o.normal_smooth_sigma, o.min_coverage);
+    smoothed = &smoothed_image;
+  }
   int used = 0;
   for (int y = 0; y < normals.height; ++y) {
     for (int x = 0; x < normals.width; ++x) {
@@ -125,10 +177,13 @@ RmGrid EstimateRm(const Image& normals, const Image& radiance, const Image& mask
       if (!(m >= o.min_coverage)) continue;
       const Vec3 n(normals.at(x, y, 0), normals.at(x, y, 1), normals.at(x, y, 2));
       const Vec3 c(radiance.at(x, y, 0), radiance.at(x, y, 1), radiance.at(x, y, 2));
-      const std::string at = " at pixel (" + std::to_string(x) + ", " + std::to_string(y) + ")";
-      if (!n.allFinite() || n.norm() < 1e-6) Bad("zero-length or non-finite normal inside the mask" + at);
-      if (!c.allFinite()) Bad("non-finite radiance inside the mask" + at);
-      Vec3 u = n.normalized();
+      if (!n.allFinite() || n.norm() < 1e-6 || !c.allFinite()) {
+        const std::string at = " at pixel (" + std::to_string(x) + ", " + std::to_string(y) + ")";
+        if (!n.allFinite() || n.norm() < 1e-6) Bad("zero-length or non-finite normal inside the mask" + at);
+        Bad("non-finite radiance inside the mask" + at);
+      }
+      Vec3 u = smoothed ? Vec3(smoothed->at(x, y, 0), smoothed->at(x, y, 1), smoothed->at(x, y, 2)).normalized()
+                        : n.normalized();
       if (u.z() > 0.0) u.z() = 0.0;  // a back-facing estimate counts as a rim normal
       if (u.squaredNorm() < 1e-12) continue;
       u.normalize();

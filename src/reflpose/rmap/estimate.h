@@ -15,8 +15,17 @@ struct RmEstimateOptions {
   double confidence_weight = 1.0;           // splat weight giving confidence 1 - 1/e
   bool fill_holes = true;                   // push-pull fill of unobserved texels
   float min_coverage = 0.5f;                // mask value below which a pixel is ignored
+  // > 0: each sample's normal is first replaced by the Gaussian-weighted mean (this sigma [px],
+  // over the mask's pixels, renormalised) of its neighbours' unit normals: per-pixel noise in the
+  // normals scatters a sharp light over the map by twice its angle. 0 = the normals as given.
+  double normal_smooth_sigma = 0.0;
   std::string Check() const;                // empty when valid
 };
+
+// The smoothing of RmEstimateOptions::normal_smooth_sigma: every pixel with mask >= min_coverage and a
+// finite, non-zero normal gets the renormalised Gaussian-weighted mean of such pixels' unit normals
+// (others unchanged).
+Image SmoothNormalsInMask(const Image& normals, const Image& mask, double sigma, float min_coverage);
 
 // Throws std::invalid_argument with a one-line reason on bad input: size mismatch between
 // the three images, wrong channel counts, an empty mask, or a non-finite / zero-length

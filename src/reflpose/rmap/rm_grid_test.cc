@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "reflpose/core/gbr.h"
 #include "reflpose/core/rotation.h"
@@ -143,6 +145,57 @@ TEST(RmEstimate, HolesAreFilledAndMarkedUnconfident) {
   EXPECT_LT(e.LookupConfidence(right), 0.05f);
   EXPECT_GT(e.Lookup(right).norm(), 0.1);  // filled, not black
   EXPECT_GT(e.LookupConfidence(Vec3(-0.4, 0.0, -0.9).normalized()), 0.5f);
+}
+
+TEST(RmEstimate, NormalSmoothingTakesOutPerPixelNoise) {
+  Image nm, rad, mask;
+  SphereImages(128, nullptr, &nm, &rad, &mask);
+  // 3 deg of per-pixel noise per tangent axis (the acceptance protocol's noise).
+  Image noisy = nm;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  const double s = 3.0 * kPi / 180.0;
+  for (int y = 0; y < 128; ++y) {
+    for (int x = 0; x < 128; ++x) {
+      if (!(mask.at(x, y) > 0.5f)) continue;
+      const Vec3 v(nm.at(x, y, 0), nm.at(x, y, 1), nm.at(x, y, 2));
+      const Vec3 t1 = v.unitOrthogonal(), t2 = v.cross(t1);
+      const Vec3 w = (v + s * nd(rng) * t1 + s * nd(rng) * t2).normalized();
+      for (int k = 0; k < 3; ++k) noisy.at(x, y, k) = static_cast<float>(w(k));
+    }
+  }
+  auto mean_error_deg = [&](const Image& a) {
+    double sum = 0.0;
+    int n = 0;
+    for (int y = 8; y < 120; ++y) {
+      for (int x = 8; x < 120; ++x) {
+        const double r2 = std::pow(2.0 * (x + 0.5) / 128 - 1.0, 2) + std::pow(2.0 * (y + 0.5) / 128 - 1.0, 2);
+        if (r2 > 0.6) continue;  // away from the rim, where the sphere's curvature is small
+        const Vec3 u(a.at(x, y, 0), a.at(x, y, 1), a.at(x, y, 2)), v(nm.at(x, y, 0), nm.at(x, y, 1), nm.at(x, y, 2));
+        sum += std::acos(std::clamp(u.normalized().dot(v), -1.0, 1.0)) * 180.0 / kPi;
+        ++n;
+      }
+    }
+    return sum / n;
+  };
+  const Image smoothed = SmoothNormalsInMask(noisy, mask, 1.0, 0.5f);
+  const double before = mean_error_deg(noisy), after = mean_error_deg(smoothed);
+  EXPECT_GT(before, 3.0);
+  EXPECT_LT(after, 0.5 * before);
+  // Unit length inside the mask, untouched outside.
+  const Vec3 c(smoothed.at(64, 64, 0), smoothed.at(64, 64, 1), smoothed.at(64, 64, 2));
+  EXPECT_NEAR(c.norm(), 1.0, 1e-5);
+  EXPECT_EQ(smoothed.at(0, 0, 0), noisy.at(0, 0, 0));
+  // sigma 0: the normals as given.
+  EXPECT_EQ(SmoothNormalsInMask(noisy, mask, 0.0, 0.5f).data, noisy.data);
+  // The option smooths the normals before splatting: the map gets closer to the analytic one.
+  RmEstimateOptions o;
+  o.normal_smooth_sigma = 1.0;
+  const double raw_err = MaxRelErrorWhereConfident(EstimateRm(noisy, rad, mask), 0.5, 0.7);
+  const double smooth_err = MaxRelErrorWhereConfident(EstimateRm(noisy, rad, mask, o), 0.5, 0.7);
+  EXPECT_LT(smooth_err, raw_err);
+  o.normal_smooth_sigma = -1.0;
+  EXPECT_THROW(EstimateRm(noisy, rad, mask, o), std::invalid_argument);
 }
 
 TEST(RmEstimate, BadInputs) {
