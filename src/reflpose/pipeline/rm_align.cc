@@ -81,6 +81,7 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   const double cap2 = o.diff_cap * o.diff_cap;
   double scap = 0.0;  // capped (without the mix): sum of min(d^2, cap^2)
   std::vector<std::array<double, 2>> mix_terms;  // capped with the mix: (x - y_M, y_N - y_M) per texel and channel
+  if (capped && mix) mix_terms.reserve(3 * t1.size());
   int n = 0;
   const Transfer transfer(g1, R21, g2);
   for (size_t k = 0; k < t1.size(); ++k) {
