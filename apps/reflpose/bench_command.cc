@@ -12,6 +12,7 @@
 #include "commands.h"
 #include "estimate_args.h"
 #include "reflpose/pipeline/pairs_bench.h"
+#include "reflpose/pipeline/sfs_data.h"
 #include "reflpose/pipeline/shape_bench.h"
 #include "reflpose/io/json_util.h"
 #include "reflpose/io/plot.h"
@@ -526,10 +527,28 @@ void RunBenchMatch(const BenchMatchArgs& a) {
 struct BenchShapeArgs {
   std::string pairs, model = std::string(REFLPOSE_SOURCE_DIR) + "/models/sfs/model.pt", out, viz;
   int max_pairs = 0, viz_count = 6, threads = 2, iterations = 0;
-  bool force = false, no_integrate = false, silhouette = false, flip_average = false;
+  bool force = false, no_integrate = false, silhouette = false, flip_average = false, lookup_report = false;
+  int lookup_cells = 32;
 };
 
 void RunBenchShape(const BenchShapeArgs& a) {
+  if (a.lookup_report) {
+    if (a.lookup_cells < 2 || SfsDefaultRmSize() % a.lookup_cells != 0) {
+      throw CommandError("--lookup-cells must divide the RM side " + std::to_string(SfsDefaultRmSize()) +
+                         " (got " + std::to_string(a.lookup_cells) + ")");
+    }
+    const auto views = LoadSfsViews(a.pairs, a.max_pairs, 128, SfsDefaultRmSize(), true, [](int i, int n) {
+      std::fprintf(stderr, "\rloading pair %d/%d", i, n);
+      if (i == n) std::fprintf(stderr, "\n");
+    });
+    std::vector<SfsView> v;
+    for (const auto& x : views) v.push_back(x.view);
+    std::printf("explicit RM lookup on %zu views of %s (mean angular error [deg]):\n", v.size(), a.pairs.c_str());
+    for (const std::string& l :
+         SfsLookupReport(v, a.silhouette ? "" : a.model, a.lookup_cells, {0.05, 0.1, 0.2}, {10.0, 20.0}, a.threads))
+      std::printf("  %s\n", l.c_str());
+    return;
+  }
   if (!a.out.empty()) CheckOutputFile(a.out, a.force);
   if (!a.viz.empty()) CheckOutputFile(a.viz, a.force);
   ShapeBenchOptions o;
@@ -797,6 +816,8 @@ void RegisterBenchCommand(CLI::App& app) {
   ss->add_option("--viz-count", sh->viz_count, "views in the figure")->capture_default_str();
   ss->add_flag("--no-integrate", sh->no_integrate, "skip the depth-grid fit");
   ss->add_flag("--silhouette", sh->silhouette, "baseline only (no model)");
+  ss->add_flag("--lookup-report", sh->lookup_report, "diagnosis: errors of the explicit RM lookup (nn/sfs_net.h RmLookup) in the ground-truth and the model's RMs, then exit");
+  ss->add_option("--lookup-cells", sh->lookup_cells, "--lookup-report: lookup grid side")->capture_default_str();
   ss->add_option("--out", sh->out, "per-view JSON");
   ss->add_flag("--force", sh->force, "overwrite --out / --viz");
   ss->callback([sh]() { RunBenchShape(*sh); });

@@ -170,6 +170,8 @@ TEST_F(Cli, MoreBadInputsGetOneLine) {
   ExpectOneLineError("train features --kind rmap --hard-negatives 1 --data " + P("no-data") + " --out " + P("m.pt"),
                      "--hard-negatives applies to --kind normal only");
   EXPECT_FALSE(fs::exists(P("m.pt")));
+  ExpectOneLineError("bench shape --lookup-report --lookup-cells 48 --pairs " + dir_.string(), "--lookup-cells must divide");
+  ExpectOneLineError("bench shape --lookup-report --pairs " + P("no-pairs"), "no-pairs");
 }
 
 TEST_F(Cli, ShapeSilhouetteBaselineWritesOutputs) {

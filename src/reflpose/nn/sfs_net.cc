@@ -48,6 +48,42 @@ std::string SfsNetOptions::Check() const {
   return "";
 }
 
+torch::Tensor RmLookup(const torch::Tensor& log_image, const torch::Tensor& mask, const torch::Tensor& normals,
+                       const torch::Tensor& log_rm, int cells, double color_sigma, double normal_sigma_deg) {
+  torch::NoGradGuard ng;
+  const int64_t B = log_image.size(0), H = log_image.size(2), W = log_image.size(3), s = log_rm.size(2);
+  if (cells < 1 || s % cells != 0) throw std::invalid_argument("RmLookup: cells must divide the RM side");
+  // Cells: the RM's mean over the on-disk texels of each cell; a cell is used when its centre is on the disk.
+  const torch::Tensor on = ReflectionDiskChannels(static_cast<int>(s)).narrow(1, 2, 1);  // 1 x 1 x s x s
+  const auto pool = F::AvgPool2dFuncOptions(s / cells);
+  const torch::Tensor cov = F::avg_pool2d(on, pool).clamp_min(1e-6);
+  auto [a, b] = DiskAb(cells);
+  const torch::Tensor idx = ((a * a + b * b) <= 1.0).reshape({-1}).nonzero().squeeze(1);
+  const torch::Tensor e = (F::avg_pool2d(log_rm.detach() * on, pool) / cov).reshape({B, 3, -1}).index_select(2, idx);
+  const torch::Tensor cn = NormalsOfAb(a, b).reshape({3, -1}).index_select(1, idx);  // 3 x C
+  const torch::Tensor cnt = cn.t().contiguous();                                     // C x 3
+  const double tn = 1.0 - std::cos(normal_sigma_deg * M_PI / 180.0);
+  const double ic = 1.0 / (2.0 * color_sigma * color_sigma);
+  torch::Tensor out = torch::zeros({B, 7, H * W});
+  const torch::Tensor m = mask.reshape({B, H * W}) > 0.5;
+  const torch::Tensor xi = log_image.detach().reshape({B, 3, H * W}), ni = normals.detach().reshape({B, 3, H * W});
+  for (int64_t v = 0; v < B; ++v) {
+    const torch::Tensor pix = m[v].nonzero().squeeze(1);
+    if (pix.numel() == 0) continue;
+    const torch::Tensor x = xi[v].index_select(1, pix).t();  // M x 3
+    const torch::Tensor n = ni[v].index_select(1, pix).t();  // M x 3
+    const torch::Tensor ev = e[v];                           // 3 x C
+    const torch::Tensor d2 = ((x * x).sum(1, true) + (ev * ev).sum(0, true) - 2.0 * torch::matmul(x, ev)).clamp_min(0.0);
+    const torch::Tensor lg = d2 * (-ic);
+    const torch::Tensor ll = lg + (torch::matmul(n, cn) - 1.0) * (1.0 / tn);
+    const torch::Tensor local = torch::matmul(torch::softmax(ll, 1), cnt);   // M x 3
+    const torch::Tensor global = torch::matmul(torch::softmax(lg, 1), cnt);  // M x 3
+    const torch::Tensor dmin = std::get<0>(d2.min(1, true)).sqrt();          // M x 1
+    out[v].index_copy_(1, pix, torch::cat({local, global, dmin}, 1).t());
+  }
+  return out.reshape({B, 7, H, W});
+}
+
 torch::Tensor ReflectionDiskChannels(int s) {
   auto [a, b] = DiskAb(s);
   torch::Tensor on = ((a * a + b * b) <= 1.0).to(torch::kFloat);
@@ -172,6 +208,7 @@ void SaveSfsNet(SfsNet& net, const std::string& path) {
   nlohmann::json j = {{"kind", "sfs"},         {"rm_size", o.rm_size},     {"cells", o.cells},
                       {"widths", o.widths},    {"key_dim", o.key_dim},     {"value_dim", o.value_dim},
                       {"context_dim", o.context_dim}, {"iterations", o.iterations}};
+
   std::ofstream(path + ".json") << j.dump(1) << "\n";
 }
 

@@ -30,6 +30,17 @@ struct SfsNetOptions {
   std::string Check() const;
 };
 
+// Explicit radiance lookup in an RM: for every object pixel, the RM cells (the RM
+// average-pooled to cells x cells, cells whose centre is on the disk) weighted by
+// exp(-|x - e_k|^2 / (2 color_sigma^2)) with x the pixel's and e_k the cell's log1p
+// radiance; "local" also multiplies by exp(-(1 - n . n_k) / (1 - cos normal_sigma)) with n
+// the pixel's current normal. Returns B x 7 x H x W (0 outside the mask, no gradient): the
+// weighted mean cell normal of the local lookup (3; not renormalised, its length shows the
+// spread), of the global one (3), and the smallest radiance distance min_k |x - e_k| (1).
+// log_image B x 3 x H x W, mask B x 1 x H x W, normals B x 3 x H x W, log_rm B x 3 x s x s.
+torch::Tensor RmLookup(const torch::Tensor& log_image, const torch::Tensor& mask, const torch::Tensor& normals,
+                       const torch::Tensor& log_rm, int cells, double color_sigma, double normal_sigma_deg);
+
 // Texel grid helpers of the reflection layout at side s: B x 3 x s x s channels (a, b,
 // on-disk) and the 3 x s x s texel normals.
 torch::Tensor ReflectionDiskChannels(int s);

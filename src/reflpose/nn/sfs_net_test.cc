@@ -121,6 +121,52 @@ TEST(SfsNet, GbrInvariantLossIgnoresAGbrAndTheFitStaysInItsBounds) {
   EXPECT_GT(p.grad().abs().sum().item<double>(), 0.0);
 }
 
+TEST(SfsNet, RmLookupFindsTheNormalWhoseRadianceMatches) {
+  // An RM whose log radiance encodes the normal (e = (n_x + 1, n_y + 1, -n_z)), a sphere whose
+  // pixels show exactly that, and starting normals tilted by about 14 deg: the local lookup
+  // must bring them back to within the cell size, the global one too, and the best radiance
+  // distance must be small; outside the mask everything is 0.
+  const int S = 32, s = 64;
+  const torch::Tensor tn = ReflectionTexelNormals(s);  // 3 x s x s
+  const torch::Tensor on = ReflectionDiskChannels(s)[0][2];
+  const torch::Tensor log_rm =
+      (torch::stack({tn[0] + 1.0, tn[1] + 1.0, -tn[2]}) * on).unsqueeze(0);  // 1 x 3 x s x s
+  torch::Tensor gt = torch::zeros({1, 3, S, S}), mask = torch::zeros({1, 1, S, S});
+  const double r = 0.45 * S;
+  for (int y = 0; y < S; ++y)
+    for (int x = 0; x < S; ++x) {
+      const double a = (x + 0.5 - 0.5 * S) / r, b = (y + 0.5 - 0.5 * S) / r;
+      if (a * a + b * b > 0.8) continue;
+      gt[0][0][y][x] = a;
+      gt[0][1][y][x] = b;
+      gt[0][2][y][x] = -std::sqrt(1.0 - a * a - b * b);
+      mask[0][0][y][x] = 1.0;
+    }
+  const torch::Tensor log_image = torch::stack({gt[0][0] + 1.0, gt[0][1] + 1.0, -gt[0][2]}).unsqueeze(0) * mask;
+  torch::Tensor start = gt.clone();
+  start.select(1, 0).add_(0.25 * mask[0][0]);
+  start = start / start.norm(2, 1, true).clamp_min(1e-8) * mask;
+  auto mean_deg = [&](const torch::Tensor& n) {
+    const torch::Tensor u = n / n.norm(2, 1, true).clamp_min(1e-8);
+    const torch::Tensor c = (u * gt).sum(1, true).clamp(-1.0, 1.0);
+    return ((torch::acos(c) * mask).sum() / mask.sum()).item<double>() * 180.0 / M_PI;
+  };
+  const torch::Tensor out = RmLookup(log_image, mask, start, log_rm, 32, 0.05, 20.0);
+  ASSERT_EQ(out.sizes(), (std::vector<int64_t>{1, 7, S, S}));
+  const double before = mean_deg(start), local = mean_deg(out.narrow(1, 0, 3)), global = mean_deg(out.narrow(1, 3, 3));
+  std::printf("lookup: start %.2f deg, local %.2f deg, global %.2f deg\n", before, local, global);
+  EXPECT_GT(before, 10.0);
+  EXPECT_LT(local, 3.0);
+  EXPECT_LT(global, 3.0);
+  const torch::Tensor dmin = out.narrow(1, 6, 1);
+  EXPECT_LT(((dmin * mask).sum() / mask.sum()).item<double>(), 0.05);
+  EXPECT_EQ((out * (1.0 - mask)).abs().max().item<double>(), 0.0);
+  // A radiance the map does not hold (every channel 5 above): the distance says so.
+  const torch::Tensor far = RmLookup(log_image + 5.0 * mask, mask, start, log_rm, 32, 0.05, 20.0);
+  EXPECT_GT(((far.narrow(1, 6, 1) * mask).sum() / mask.sum()).item<double>(), 5.0);
+  EXPECT_THROW(RmLookup(log_image, mask, start, log_rm, 48, 0.05, 20.0), std::invalid_argument);
+}
+
 TEST(SfsNet, SaveLoadRoundTripAndBadFiles) {
   const std::string p = TempPath("model") + ".pt";
   torch::manual_seed(2);

@@ -255,6 +255,96 @@ SfsTrainReport TrainSfsNet(const std::vector<SfsView>& train, const std::vector<
   return rep;
 }
 
+std::vector<std::string> SfsLookupReport(const std::vector<SfsView>& views, const std::string& model_path, int cells,
+                                         const std::vector<double>& color_sigmas,
+                                         const std::vector<double>& normal_sigmas_deg, int threads) {
+  torch::set_num_threads(threads);
+  torch::NoGradGuard ng;
+  const int rs = SfsDefaultRmSize();
+  std::vector<ViewTensors> vt;
+  for (const auto& v : views) vt.push_back(ToTensors(v, true, rs));
+  if (vt.empty()) throw std::runtime_error("no views");
+  SfsNet net{nullptr};
+  if (!model_path.empty()) {
+    net = LoadSfsNet(model_path);
+    net->eval();
+  }
+  // Per figure (in first-seen order): summed degrees raw / after GBR.
+  std::vector<std::string> names;
+  std::vector<std::array<double, 2>> sums;
+  double count = 0.0;
+  for (size_t c0 = 0; c0 < vt.size(); c0 += 4) {
+    std::vector<ViewTensors> chunk(vt.begin() + c0, vt.begin() + std::min(vt.size(), c0 + 4));
+    Batch b = Stack(chunk);
+    count += b.mask.sum().item<double>();
+    auto err = [&](const std::string& name, const torch::Tensor& n) {
+      const torch::Tensor u = F::normalize(n, F::NormalizeFuncOptions().dim(1).eps(1e-8)) * b.mask;
+      auto deg = [&](const torch::Tensor& x) {
+        return (torch::acos((x * b.gt).sum(1, true).clamp(-1.0, 1.0)) * (180.0 / M_PI) * b.mask).sum({1, 2, 3});
+      };
+      const torch::Tensor raw = deg(u);
+      const torch::Tensor fit = torch::minimum(deg(UndistortGbr(u, FitGbrLinear(u, b.gt, b.mask)) * b.mask), raw);
+      size_t k = std::find(names.begin(), names.end(), name) - names.begin();
+      if (k == names.size()) {
+        names.push_back(name);
+        sums.push_back({0.0, 0.0});
+      }
+      sums[k][0] += raw.sum().item<double>();
+      sums[k][1] += fit.sum().item<double>();
+    };
+    char name[160];
+    err("starting normals (silhouette)", b.init);
+    for (double cs : color_sigmas) {
+      std::snprintf(name, sizeof name, "global lookup in the GT RM, color sigma %.3f", cs);
+      err(name, RmLookup(b.log_image, b.mask, b.init, b.log_rm, cells, cs, 90.0).narrow(1, 3, 3));
+      for (double ns : normal_sigmas_deg) {
+        torch::Tensor n = b.init;
+        for (int it = 1; it <= 5; ++it) {
+          n = RmLookup(b.log_image, b.mask, n, b.log_rm, cells, cs, ns).narrow(1, 0, 3);
+          n = F::normalize(n, F::NormalizeFuncOptions().dim(1).eps(1e-8)) * b.mask;
+          if (it == 1 || it == 5) {
+            std::snprintf(name, sizeof name, "local lookup in the GT RM from the start, %.3f / %.0f deg, x%d", cs, ns, it);
+            err(name, n);
+          }
+        }
+      }
+    }
+    if (net) {
+      const SfsOutput out = net->forward(b.log_image, b.mask, b.init, net->options().iterations);
+      const torch::Tensor& nn = out.normals.back();
+      err("network normals", nn);
+      const torch::Tensor rm = net->EstimateRm(b.log_image, b.mask, nn);
+      const torch::Tensor rm0 = net->EstimateRm(b.log_image, b.mask, b.init);
+      for (double cs : color_sigmas)
+        for (double ns : normal_sigmas_deg) {
+          std::snprintf(name, sizeof name, "local lookup, network RM of the start, %.3f / %.0f deg", cs, ns);
+          err(name, RmLookup(b.log_image, b.mask, b.init, rm0, cells, cs, ns).narrow(1, 0, 3));
+          std::snprintf(name, sizeof name, "local lookup, network RM of its normals, %.3f / %.0f deg", cs, ns);
+          err(name, RmLookup(b.log_image, b.mask, nn, rm, cells, cs, ns).narrow(1, 0, 3));
+          // Alternation with a fixed normal step: the RM network's map of the current normals, then the lookup.
+          torch::Tensor alt = nn;
+          for (int it = 1; it <= 3; ++it) {
+            const torch::Tensor r = net->EstimateRm(b.log_image, b.mask, alt);
+            alt = F::normalize(RmLookup(b.log_image, b.mask, alt, r, cells, cs, ns).narrow(1, 0, 3),
+                               F::NormalizeFuncOptions().dim(1).eps(1e-8)) * b.mask;
+          }
+          std::snprintf(name, sizeof name, "network RM / lookup alternated x3 from its normals, %.3f / %.0f deg", cs, ns);
+          err(name, alt);
+          std::snprintf(name, sizeof name, "local lookup, GT RM from the network's normals, %.3f / %.0f deg", cs, ns);
+          err(name, RmLookup(b.log_image, b.mask, nn, b.log_rm, cells, cs, ns).narrow(1, 0, 3));
+        }
+    }
+  }
+  std::vector<std::string> lines;
+  for (size_t k = 0; k < names.size(); ++k) {
+    char line[256];
+    std::snprintf(line, sizeof line, "%-66s raw %6.2f  after linear GBR %6.2f", names[k].c_str(),
+                  sums[k][0] / std::max(count, 1.0), sums[k][1] / std::max(count, 1.0));
+    lines.push_back(line);
+  }
+  return lines;
+}
+
 namespace {
 
 class TorchSfsEstimator : public SfsEstimator {

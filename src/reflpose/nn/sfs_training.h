@@ -93,4 +93,14 @@ class SfsEstimator {
   virtual int default_iterations() const = 0;
 };
 
+// Diagnosis of the explicit RM lookup (nn/sfs_net.h RmLookup) on views with ground truth
+// (normals and RM): pixel-weighted mean angular errors [deg], raw and after each view's bounded
+// linear GBR fit, of the starting normals, of the local lookup's normals (renormalised) in
+// the ground-truth RM from the starting normals (once and iterated), of the global lookup,
+// and, with a model, of its normals and of the local lookup in its own RMs. One line per
+// figure. Throws std::runtime_error on views without ground truth.
+std::vector<std::string> SfsLookupReport(const std::vector<SfsView>& views, const std::string& model_path, int cells,
+                                         const std::vector<double>& color_sigmas,
+                                         const std::vector<double>& normal_sigmas_deg, int threads);
+
 }  // namespace reflpose
