@@ -208,7 +208,6 @@ void SaveSfsNet(SfsNet& net, const std::string& path) {
   nlohmann::json j = {{"kind", "sfs"},         {"rm_size", o.rm_size},     {"cells", o.cells},
                       {"widths", o.widths},    {"key_dim", o.key_dim},     {"value_dim", o.value_dim},
                       {"context_dim", o.context_dim}, {"iterations", o.iterations}};
-
   std::ofstream(path + ".json") << j.dump(1) << "\n";
 }
 
