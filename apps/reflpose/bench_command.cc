@@ -125,6 +125,8 @@ struct BenchMatchArgs {
   double refine_sreg_exponent = MatchPipelineOptions{}.rm_align.refine_sreg_exponent;
   bool align_radial_gain = MatchPipelineOptions{}.rm_align.radial_gain;
   double align_diff_cap = -1.0;  // < 0: the library's default (RmAlignOptions::diff_cap)
+  double align_family_measure = -1.0;  // < 0: the library's default (RmAlignOptions::family_measure)
+  double refine_family_measure = -1.0;  // < 0: the library's default (RmAlignOptions::refine_family_measure)
   double rm_normal_smooth = -1.0;  // < 0: the library's default (RmEstimateOptions::normal_smooth_sigma)
   double normal_smooth = -1.0;     // < 0: the library's default (MatchPipelineOptions::normal_smooth_sigma)
   bool align_symmetric = false;
@@ -257,6 +259,8 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.rm_align.refine_sreg_exponent = a.refine_sreg_exponent;
   o.matcher.rm_align.radial_gain = a.align_radial_gain;
   if (a.align_diff_cap >= 0.0) o.matcher.rm_align.diff_cap = a.align_diff_cap;
+  if (a.align_family_measure >= 0.0) o.matcher.rm_align.family_measure = a.align_family_measure;
+  if (a.refine_family_measure >= 0.0) o.matcher.rm_align.refine_family_measure = a.refine_family_measure;
   if (a.rm_normal_smooth >= 0.0) o.matcher.rm.normal_smooth_sigma = a.rm_normal_smooth;
   if (a.normal_smooth >= 0.0) o.matcher.normal_smooth_sigma = a.normal_smooth;
   o.matcher.rm.size = a.rm_size;
@@ -799,6 +803,8 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--normal-smooth", m->normal_smooth, "matcher: smooth each crop's normals by a Gaussian of this sigma [working px] within the mask before the features, step 1 and the RMs (0 = off; default " + std::to_string(MatchPipelineOptions{}.normal_smooth_sigma).substr(0, 4) + ")")->check(CLI::NonNegativeNumber);
   ms->add_option("--rm-normal-smooth", m->rm_normal_smooth, "RM estimation: smooth the normals by a Gaussian of this sigma [working px] within the mask before splatting (0 = off; default " + std::to_string(RmEstimateOptions{}.normal_smooth_sigma).substr(0, 4) + ")")->check(CLI::NonNegativeNumber);
   ms->add_flag("--align-radial-gain,!--no-align-radial-gain", m->align_radial_gain, "align matcher (absdiff score): remove a Fresnel-like gain of -n_z shared by both RMs before scoring")->capture_default_str();
+  ms->add_option("--align-family-measure", m->align_family_measure, "align matcher: weight f of the GBR prior's volume factor along step 1's family in the eta sweep, (sin^2 eta)^(f e) on its score (0 = off; default " + std::to_string(RmAlignOptions{}.family_measure).substr(0, 4) + ")")->check(CLI::NonNegativeNumber);
+  ms->add_option("--refine-family-measure", m->refine_family_measure, "align matcher: the same in the refinement, (sin^2 eta)^(f e) on its RM score and f w log(sin^2 eta) beside the canonical prior of weight w (0 = off; default " + std::to_string(RmAlignOptions{}.refine_family_measure).substr(0, 4) + ")")->check(CLI::NonNegativeNumber);
   ms->add_option("--refine-sreg-exponent", m->refine_sreg_exponent, "align matcher: exponent of the s_reg prior during the refinement")->check(kNonNegative)->capture_default_str();
   ms->add_option("--out", m->out, "per-pair JSON");
   ms->add_flag("--force", m->force, "overwrite --out");

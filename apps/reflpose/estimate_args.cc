@@ -37,6 +37,7 @@ void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a) {
   sub->add_option("--warp-rounds", a->warp_rounds, "warped matching: view 2's surface warped by step 1's model, its features re-extracted and re-matched, step 1 again, this many rounds per matching (0 = off; docs/matching.md \"Warped matching\")")->check(kNonNegative)->capture_default_str();
   sub->add_flag("--warp-keep-unwarped", a->warp_keep_unwarped, "--warp-rounds: also match without the warp and keep the answer whose RM refinement objective is larger (costs both)");
   sub->add_option("--canonical-prior", a->canonical_prior, "RM refinement: weight of a Gaussian prior that centres both views' GBRs on each view's canonical-GBR estimate of its distortion (0 = off; docs/matching.md \"Canonical-GBR prior\")")->check(kNonNegative)->capture_default_str();
+  sub->add_option("--family-measure", a->family_measure, "RM alignment: weight f of the GBR priors' volume factor along step 1's family, (sin^2 eta)^(f e) on the eta sweep's and the refinement's RM score and f w log(sin^2 eta) beside the canonical prior (0 = off; opt-in; docs/matching.md \"The family's volume factor\")")->check(kNonNegative)->capture_default_str();
   sub->add_flag("--silhouette-retry", a->silhouette_retry, "retry an answer whose silhouette widths disagree (other RM refinements and RANSAC seeds; docs/matching.md \"Silhouette widths\")");
   sub->add_flag("--no-refine-align", a->no_refine_align,
                 "RM alignment by the eta sweep alone, without refining all nine parameters (faster; docs/matching.md, \"Refined alignment\")");
@@ -52,6 +53,7 @@ EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
   o.matcher.warp2_keep_unwarped = a.warp_keep_unwarped;
   o.matcher.rm_align.refine = !a.no_refine_align;
   o.matcher.rm_align.canonical_prior_weight = a.canonical_prior;
+  o.matcher.rm_align.family_measure = o.matcher.rm_align.refine_family_measure = a.family_measure;
   o.matcher.silhouette_retry = a.silhouette_retry;
   o.matcher.dense_step1 = a.dense_step1;
   if (a.step1_depth) {  // the matcher's defaults (MatchPipelineOptions, Step1Options, RmAlignOptions)

@@ -21,6 +21,7 @@ struct EstimateCliArgs {
   int warp_rounds = 0;
   bool warp_keep_unwarped = false;
   double canonical_prior = RmAlignOptions{}.canonical_prior_weight;
+  double family_measure = RmAlignOptions{}.family_measure;
   bool silhouette_retry = MatchPipelineOptions{}.silhouette_retry;
   bool dense_step1 = EstimateOptions{}.matcher.dense_step1;
   EstimateCliArgs();

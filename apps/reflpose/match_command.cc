@@ -28,6 +28,7 @@ struct MatchArgs {
   bool dense_step1 = MatchPipelineOptions{}.dense_step1;
   bool warp_keep_unwarped = false;
   double canonical_prior = RmAlignOptions{}.canonical_prior_weight;
+  double family_measure = RmAlignOptions{}.family_measure;
   bool silhouette_retry = MatchPipelineOptions{}.silhouette_retry;
 };
 
@@ -55,6 +56,7 @@ void RunMatch(const MatchArgs& a) {
   o.warp2_step1_rounds = a.warp_rounds;
   o.warp2_keep_unwarped = a.warp_keep_unwarped;
   o.rm_align.canonical_prior_weight = a.canonical_prior;
+  o.rm_align.family_measure = o.rm_align.refine_family_measure = a.family_measure;
   o.silhouette_retry = a.silhouette_retry;
   o.rm_align.refine = !a.no_refine_align;
   o.integrate_depth = !a.no_step1_depth;
@@ -120,6 +122,7 @@ void RegisterMatchCommand(CLI::App& app) {
   sub->add_flag("--second-step1", a->second_step1, "align matcher: a second step-1 candidate from the rows outside the first's inliers, the answer with the larger refinement objective kept (about twice the time)");
   sub->add_flag("--silhouette-retry", a->silhouette_retry, "retry an answer whose silhouette widths disagree (other RM refinements and RANSAC seeds; docs/matching.md \"Silhouette widths\")");
   sub->add_option("--canonical-prior", a->canonical_prior, "RM refinement: weight of a Gaussian prior that centres both views' GBRs on each view's canonical-GBR estimate of its distortion (0 = off; docs/matching.md \"Canonical-GBR prior\")")->check(kNonNegative)->capture_default_str();
+  sub->add_option("--family-measure", a->family_measure, "RM alignment: weight f of the GBR priors' volume factor along step 1's family, (sin^2 eta)^(f e) on the eta sweep's and the refinement's RM score and f w log(sin^2 eta) beside the canonical prior (0 = off; opt-in; docs/matching.md \"The family's volume factor\")")->check(kNonNegative)->capture_default_str();
   sub->add_flag("--no-refine-align", a->no_refine_align, "RM alignment by the eta sweep alone, without refining all nine parameters (faster)");
   sub->add_flag("--no-step1-depth", a->no_step1_depth,
                 "write no depths: rows without the depth integrated from each view's normals (step 1 then uses pixels and normals alone)");

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <random>
 #include <stdexcept>
+#include <utility>
 
 #include "reflpose/nn/checkpoint.h"
 #include "reflpose/nn/sfs_net.h"
@@ -104,9 +105,26 @@ Batch Stack(const std::vector<ViewTensors>& v) {
   return b;
 }
 
+// n normalised to unit length inside the mask, 0 outside.
+torch::Tensor UnitInMask(const torch::Tensor& n, const torch::Tensor& mask) {
+  return F::normalize(n, F::NormalizeFuncOptions().dim(1).eps(1e-8)) * mask;
+}
+
+// Per view (B): the angular error [deg] of n against gt summed over the mask; with_gbr: also
+// the sum after the view's bounded linear GBR fit (FitGbrLinear), the better of it and the
+// identity per view (else an undefined tensor).
+std::pair<torch::Tensor, torch::Tensor> ViewErrorSums(const torch::Tensor& n, const torch::Tensor& gt,
+                                                      const torch::Tensor& mask, bool with_gbr) {
+  auto deg = [&](const torch::Tensor& x) {
+    return (torch::acos((x * gt).sum(1, true).clamp(-1.0, 1.0)) * (180.0 / M_PI) * mask).sum({1, 2, 3});
+  };
+  const torch::Tensor raw = deg(n);
+  if (!with_gbr) return {raw, torch::Tensor()};
+  return {raw, torch::minimum(deg(UndistortGbr(n, FitGbrLinear(n, gt, mask))), raw)};
+}
+
 // Mean angular error [deg] of the last iteration over the views' object pixels; with
-// after_gbr, also after each view's bounded linear GBR fit (FitGbrLinear; the better of it and
-// the identity per view).
+// after_gbr, also after each view's bounded linear GBR fit (ViewErrorSums).
 double ValidationErrorDeg(SfsNet& net, const std::vector<ViewTensors>& val, int iterations,
                           double* after_gbr = nullptr) {
   if (val.empty()) return -1.0;
@@ -117,17 +135,10 @@ double ValidationErrorDeg(SfsNet& net, const std::vector<ViewTensors>& val, int 
     std::vector<ViewTensors> chunk(val.begin() + i, val.begin() + std::min(val.size(), i + 8));
     Batch b = Stack(chunk);
     SfsOutput out = net->forward(b.log_image, b.mask, b.init, iterations);
-    torch::Tensor cos = (out.normals.back() * b.gt).sum(1, true).clamp(-1.0, 1.0);
-    torch::Tensor deg = torch::acos(cos) * (180.0 / M_PI);
-    sum += (deg * b.mask).sum().item<double>();
+    const auto e = ViewErrorSums(out.normals.back(), b.gt, b.mask, after_gbr != nullptr);
+    sum += e.first.sum().item<double>();
     count += b.mask.sum().item<double>();
-    if (after_gbr) {
-      const torch::Tensor& n = out.normals.back();
-      const torch::Tensor u = UndistortGbr(n, FitGbrLinear(n, b.gt, b.mask));
-      const torch::Tensor per_raw = (deg * b.mask).sum({1, 2, 3});
-      const torch::Tensor dg = torch::acos((u * b.gt).sum(1, true).clamp(-1.0, 1.0)) * (180.0 / M_PI);
-      sum_gbr += torch::minimum((dg * b.mask).sum({1, 2, 3}), per_raw).sum().item<double>();
-    }
+    if (after_gbr) sum_gbr += e.second.sum().item<double>();
   }
   net->train();
   if (after_gbr) *after_gbr = count > 0 ? sum_gbr / count : -1.0;
@@ -278,19 +289,14 @@ std::vector<std::string> SfsLookupReport(const std::vector<SfsView>& views, cons
     Batch b = Stack(chunk);
     count += b.mask.sum().item<double>();
     auto err = [&](const std::string& name, const torch::Tensor& n) {
-      const torch::Tensor u = F::normalize(n, F::NormalizeFuncOptions().dim(1).eps(1e-8)) * b.mask;
-      auto deg = [&](const torch::Tensor& x) {
-        return (torch::acos((x * b.gt).sum(1, true).clamp(-1.0, 1.0)) * (180.0 / M_PI) * b.mask).sum({1, 2, 3});
-      };
-      const torch::Tensor raw = deg(u);
-      const torch::Tensor fit = torch::minimum(deg(UndistortGbr(u, FitGbrLinear(u, b.gt, b.mask)) * b.mask), raw);
+      const auto e = ViewErrorSums(UnitInMask(n, b.mask), b.gt, b.mask, true);
       size_t k = std::find(names.begin(), names.end(), name) - names.begin();
       if (k == names.size()) {
         names.push_back(name);
         sums.push_back({0.0, 0.0});
       }
-      sums[k][0] += raw.sum().item<double>();
-      sums[k][1] += fit.sum().item<double>();
+      sums[k][0] += e.first.sum().item<double>();
+      sums[k][1] += e.second.sum().item<double>();
     };
     char name[160];
     err("starting normals (silhouette)", b.init);
@@ -301,7 +307,7 @@ std::vector<std::string> SfsLookupReport(const std::vector<SfsView>& views, cons
         torch::Tensor n = b.init;
         for (int it = 1; it <= 5; ++it) {
           n = RmLookup(b.log_image, b.mask, n, b.log_rm, cells, cs, ns).narrow(1, 0, 3);
-          n = F::normalize(n, F::NormalizeFuncOptions().dim(1).eps(1e-8)) * b.mask;
+          n = UnitInMask(n, b.mask);
           if (it == 1 || it == 5) {
             std::snprintf(name, sizeof name, "local lookup in the GT RM from the start, %.3f / %.0f deg, x%d", cs, ns, it);
             err(name, n);
@@ -325,8 +331,7 @@ std::vector<std::string> SfsLookupReport(const std::vector<SfsView>& views, cons
           torch::Tensor alt = nn;
           for (int it = 1; it <= 3; ++it) {
             const torch::Tensor r = net->EstimateRm(b.log_image, b.mask, alt);
-            alt = F::normalize(RmLookup(b.log_image, b.mask, alt, r, cells, cs, ns).narrow(1, 0, 3),
-                               F::NormalizeFuncOptions().dim(1).eps(1e-8)) * b.mask;
+            alt = UnitInMask(RmLookup(b.log_image, b.mask, alt, r, cells, cs, ns).narrow(1, 0, 3), b.mask);
           }
           std::snprintf(name, sizeof name, "network RM / lookup alternated x3 from its normals, %.3f / %.0f deg", cs, ns);
           err(name, alt);

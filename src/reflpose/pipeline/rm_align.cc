@@ -58,6 +58,9 @@ struct Transfer {
   }
 };
 
+// sin^2 of the tilt eta of R21 = Rz(phi) Rx(eta) Rz(-theta): 1 - r33^2, floored away from 0.
+double SinSqTilt(const Mat3& R21) { return std::max(1.0 - R21(2, 2) * R21(2, 2), 1e-12); }
+
 struct EtaScore {
   double corr = -1.0;
   double mix_w = -1.0;  // normal_transfer_mix: the fitted weight
@@ -127,7 +130,8 @@ EtaScore ScoreTransfer(const Gbr& g1, const Mat3& R21, const Gbr& g2, const std:
   const double N = 3.0 * n;
   // The solver's mild prior toward undistorted shapes (s_reg^e, as in its g2): near eta = 0
   // strongly flattening GBRs make any two RMs agree on a small patch.
-  const double prior = std::pow(GbrRegularizer(g1, g2), o.sreg_exponent);
+  double prior = std::pow(GbrRegularizer(g1, g2), o.sreg_exponent);
+  if (o.family_measure > 0.0) prior *= std::pow(SinSqTilt(R21), o.family_measure * o.sreg_exponent);
   if (o.score == RmAlignScore::kAbsDifference) {
     // Both views see one environment through one camera: no gain or offset between them.
     double ss = capped && !mix ? scap : sxx - 2 * sxy + syy;
@@ -505,6 +509,7 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
   };
   RmAlignOptions search_options = o;
   search_options.sreg_exponent = o.refine_sreg_exponent;
+  search_options.family_measure = o.refine_family_measure;
   auto silhouette_term = [&](const V9& x) {
     if (!(o.silhouette_weight > 0.0) || in.widths1.empty() || in.widths2.empty()) return 0.0;
     const double z = WidthMismatch(in.widths1, in.widths2, x(0), x(2)) / o.silhouette_sigma;
@@ -527,6 +532,7 @@ RmAlignResult RefineRmAlignment(const Step1Model& step1, const RmAlignResult& sw
         return a * a + b * b + l * l;
       };
       prior = -0.5 * o.canonical_prior_weight * (dev(g1, *in.prior_g1) + dev(g2, *in.prior_g2));
+      if (o.refine_family_measure > 0.0) prior += o.refine_family_measure * o.canonical_prior_weight * std::log(SinSqTilt(R));
     }
     return rm + prior + silhouette_term(x) + o.refine_pixel_weight * ScoreStep1(rows, m, in.t_pixel_px, in.t_normal_rad, nullptr, in.t_depth_px);
   };

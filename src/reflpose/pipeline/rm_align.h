@@ -34,6 +34,16 @@ struct RmAlignOptions {
   int max_texels = 3000;         // RM1 texels used (an even subsample)
   GbrBounds gbr_bounds;          // eta whose decomposition is implausible is not scored
   double sreg_exponent = 0.1;    // score x s_reg^e (0 = no prior)
+  // > 0: the GBR priors are read as densities over the GBRs, so along step 1's family (G21 fixed,
+  // eta free) they need the family's volume factor: the parameter volume that maps onto one G21
+  // grows as sin^2(eta) (exactly; the Jacobian of (R21, G1, G2) -> (G21, eta), docs/matching.md
+  // "The family's volume factor"). Without it an identity-centred prior favours shorter tilts.
+  // The sweep's score gets x (sin^2 eta)^(f x e) (e: the s_reg exponent, so that the factor has the
+  // prior's temperature), f = family_measure; the refinement's objective the same factor on its RM
+  // score (e = refine_sreg_exponent) and + f x canonical_prior_weight x log(sin^2 eta),
+  // f = refine_family_measure. 0 = off.
+  double family_measure = 0.0;
+  double refine_family_measure = 0.0;
   // kAbsDifference: each texel is compared with the convex mix (1 - w) y_M + w y_N of view 2's value
   // at the mirror transfer (y_M) and at the normal transfer n2 = R21^T n1 (y_N: where a diffuse lobe,
   // a function of the world normal, lands), w in [0, 1] fitted per transfer by least squares

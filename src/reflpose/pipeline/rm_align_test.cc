@@ -86,6 +86,22 @@ TEST_F(RmAlignSpheres, SymmetricScoreRecoversEta) {
   EXPECT_NEAR(forward, reverse, 0.02);
 }
 
+// The family's volume factor multiplies the score by (sin^2 eta)^(f e) and nothing else; on clean
+// maps the sweep still finds the true eta with it on.
+TEST_F(RmAlignSpheres, FamilyMeasureScalesTheScoreBySinSquaredEta) {
+  RmAlignOptions on;
+  on.family_measure = 1.0;
+  const double plain = RmAlignmentScore(rm1, rm2, g1, R21, g2, RmAlignOptions{});
+  const double with = RmAlignmentScore(rm1, rm2, g1, R21, g2, on);
+  const double s2 = 1.0 - R21(2, 2) * R21(2, 2);
+  ASSERT_GT(plain, 0.5);
+  EXPECT_NEAR(with / plain, std::pow(s2, on.sreg_exponent), 1e-12);
+  EXPECT_LT(with, plain);  // sin^2 < 1 at 30 deg
+  const RmAlignResult a = AlignRmsOverEta(m, rm1, rm2, on);
+  const auto d = a.ok ? DecomposeG21(m.G21, m.angles.phi, a.eta, m.angles.theta) : std::nullopt;
+  EXPECT_LT(d ? RotationErrorDeg(d->R21, R21) : 180.0, 0.5);
+}
+
 TEST_F(RmAlignSpheres, EveryScoreRecoversEtaAndConcordanceRejectsAFlatMap) {
   for (RmAlignScore score : {RmAlignScore::kAbsDifference, RmAlignScore::kCorrelation, RmAlignScore::kConcordance}) {
     RmAlignOptions o;
