@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "commands.h"
+#include "estimate_args.h"
 #include "reflpose/io/corrs_io.h"
 #include "reflpose/io/image_io.h"
 #include "reflpose/io/match_viz.h"
@@ -23,13 +24,9 @@ struct MatchArgs {
   std::string model_normal = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
   std::string model_rmap = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_rmap_gbr/model.pt";
   std::string rm_matcher = "align";
-  int work_size = 128, threads = 2, warp_rounds = 0;
-  bool force = false, no_rmap = false, guided = false, no_refine_align = false, no_step1_depth = false, second_step1 = false;
-  bool dense_step1 = MatchPipelineOptions{}.dense_step1;
-  bool warp_keep_unwarped = false;
-  double canonical_prior = RmAlignOptions{}.canonical_prior_weight;
-  double family_measure = RmAlignOptions{}.family_measure;
-  bool silhouette_retry = MatchPipelineOptions{}.silhouette_retry;
+  int work_size = 128, threads = 2;
+  bool force = false, no_rmap = false, no_step1_depth = false;
+  MatcherCliArgs matcher;
 };
 
 ViewInput ReadView(const std::string& image, const std::string& mask, const std::string& normal) {
@@ -51,17 +48,9 @@ void RunMatch(const MatchArgs& a) {
   o.rmap_model = a.model_rmap;
   o.rm_matcher = a.no_rmap ? "none" : a.rm_matcher;
   o.threads = a.threads;
-  o.guided = a.guided;
-  o.second_step1 = a.second_step1;
-  o.warp2_step1_rounds = a.warp_rounds;
-  o.warp2_keep_unwarped = a.warp_keep_unwarped;
-  o.rm_align.canonical_prior_weight = a.canonical_prior;
-  o.rm_align.family_measure = o.rm_align.refine_family_measure = a.family_measure;
-  o.silhouette_retry = a.silhouette_retry;
-  o.rm_align.refine = !a.no_refine_align;
+  ApplyMatcherCliArgs(a.matcher, &o);
   o.integrate_depth = !a.no_step1_depth;
   if (a.no_step1_depth) o.align_solver.step1.depth_threshold_px = 0.0;
-  o.dense_step1 = a.dense_step1;
   MatchResult r;
   try {
     r = MatchViews(v1, v2, o);
@@ -116,19 +105,9 @@ void RegisterMatchCommand(CLI::App& app) {
       ->check(CLI::IsMember({"align", "sift", "learned"}))->capture_default_str();
   sub->add_option("--model-rmap", a->model_rmap, "RM feature extractor (--rm-matcher learned)")->capture_default_str();
   sub->add_flag("--no-rmap", a->no_rmap, "no reflection correspondences (eta stays unresolved)");
-  sub->add_flag("--guided", a->guided, "guided re-matching of the normal features under step 1's model");
-  sub->add_option("--warp-rounds", a->warp_rounds, "warped matching: view 2's surface warped by step 1's model, its features re-extracted and re-matched, step 1 again, this many rounds (0 = off; about 0.3 s per round; docs/matching.md \"Warped matching\")")->check(kNonNegative)->capture_default_str();
-  sub->add_flag("--warp-keep-unwarped", a->warp_keep_unwarped, "--warp-rounds: also match without the warp and keep the answer whose RM refinement objective is larger (costs both; docs/matching.md \"Warped matching\")");
-  sub->add_flag("--second-step1", a->second_step1, "align matcher: a second step-1 candidate from the rows outside the first's inliers, the answer with the larger refinement objective kept (about twice the time)");
-  sub->add_flag("--silhouette-retry", a->silhouette_retry, "retry an answer whose silhouette widths disagree (other RM refinements and RANSAC seeds; docs/matching.md \"Silhouette widths\")");
-  sub->add_option("--canonical-prior", a->canonical_prior, "RM refinement: weight of a Gaussian prior that centres both views' GBRs on each view's canonical-GBR estimate of its distortion (0 = off; docs/matching.md \"Canonical-GBR prior\")")->check(kNonNegative)->capture_default_str();
-  sub->add_option("--family-measure", a->family_measure, "RM alignment: weight f of the GBR priors' volume factor along step 1's family, (sin^2 eta)^(f e) on the eta sweep's and the refinement's RM score and f w log(sin^2 eta) beside the canonical prior (0 = off; opt-in; docs/matching.md \"The family's volume factor\")")->check(kNonNegative)->capture_default_str();
-  sub->add_flag("--no-refine-align", a->no_refine_align, "RM alignment by the eta sweep alone, without refining all nine parameters (faster)");
+  AddMatcherCliOptions(sub, &a->matcher);
   sub->add_flag("--no-step1-depth", a->no_step1_depth,
                 "write no depths: rows without the depth integrated from each view's normals (step 1 then uses pixels and normals alone)");
-  sub->add_flag("--dense-step1,!--no-dense-step1", a->dense_step1,
-                "refine step 1's model densely on both views' integrated depth and normal maps before the RM alignment")
-      ->capture_default_str();
   sub->add_option("--work-size", a->work_size, "working resolution")->check(CLI::Range(32, 512))->capture_default_str();
   sub->add_option("--threads", a->threads, "torch threads")->check(CLI::Range(1, 256))->capture_default_str();
   sub->add_flag("--force", a->force, "overwrite outputs");
