@@ -208,7 +208,12 @@ TEST_F(Cli, EstimateBadInputs) {
   ExpectOneLineError(est("none.png", "mask.png"), "none.png");
   ExpectOneLineError(est("broken.png", "mask.png"), "broken.png");
   ExpectOneLineError(est("img.png", "small.png"), "mask is 32x32 but the image is 64x48");
-  ExpectOneLineError(est("img.png", "empty.png"), "object pixels");
+  ExpectOneLineError(est("img.png", "empty.png"), "has 0 object pixels (need at least 500); object pixels are those above 127");
+  // A 0 / 1 mask (a boolean array saved as is) is refused with the reason, not as an empty mask.
+  Image mask01 = mask;
+  for (float& v : mask01.data) v /= 255.0f;
+  WritePng(P("mask01.png"), mask01, false);
+  ExpectOneLineError(est("img.png", "mask01.png"), "holds only the values 0 and 1; object pixels must be above 127");
   ExpectOneLineError(est("img.png", "tiny.png"), "has 100 object pixels (need at least 500)");
   ExpectOneLineError(est("nan.exr", "mask.png"), "NaN or Inf");
   ExpectOneLineError(est("inf.exr", "mask.png"), "NaN or Inf");

@@ -382,6 +382,14 @@ Image ReadImageLinear(const std::string& path) {
 
 Image ReadMask(const std::string& path) {
   Image g = ReadPng(path, false);
+  // A boolean array saved as is (values 0 and 1 only) would read as an empty mask under the > 127
+  // rule of docs/CONVENTIONS.md; say so instead of "0 object pixels".
+  float top = 0.0f;
+  for (int y = 0; y < g.height; ++y)
+    for (int x = 0; x < g.width; ++x) top = std::max(top, g.at(x, y, 0));
+  if (top > 0.0f && top * 255.0f < 1.5f) {
+    throw std::runtime_error("mask '" + path + "' holds only the values 0 and 1; object pixels must be above 127 (save it as 0 / 255)");
+  }
   Image m(g.width, g.height, 1);
   for (int y = 0; y < g.height; ++y)
     for (int x = 0; x < g.width; ++x) m.at(x, y) = g.at(x, y, 0) * 255.0f > 127.5f ? 1.0f : 0.0f;

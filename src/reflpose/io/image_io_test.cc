@@ -92,6 +92,28 @@ TEST(ImageIo, PngSrgbRoundTripAndMask) {
   std::remove(pm.c_str());
 }
 
+TEST(ImageIo, MaskOfZerosAndOnesIsRefusedWithAReason) {
+  // A boolean array written as 8-bit (0 / 1): under the > 127 rule it would be an empty mask.
+  Image m(4, 1, 1);
+  m.data = {0.0f, 1.0f / 255.0f, 1.0f / 255.0f, 0.0f};
+  const std::string p = TempPath("m01.png");
+  WritePng(p, m, false);
+  try {
+    ReadMask(p);
+    ADD_FAILURE() << "a 0 / 1 mask was read";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("holds only the values 0 and 1"), std::string::npos) << e.what();
+  }
+  // Values up to 2, or all zero, follow the rule: nothing above 127.
+  m.data = {0.0f, 2.0f / 255.0f, 1.0f / 255.0f, 0.0f};
+  WritePng(p, m, false);
+  EXPECT_EQ(ReadMask(p).data, (std::vector<float>{0, 0, 0, 0}));
+  m.data = {0.0f, 0.0f, 0.0f, 0.0f};
+  WritePng(p, m, false);
+  EXPECT_EQ(ReadMask(p).data, (std::vector<float>{0, 0, 0, 0}));
+  std::remove(p.c_str());
+}
+
 TEST(ImageIo, MissingAndCorruptFilesThrowWithPath) {
   const std::string missing = TempPath("missing.exr");
   try {

@@ -242,7 +242,10 @@ void ValidateViewInput(const ViewInput& v, const std::string& name, int min_mask
       }
     }
   }
-  if (n < min_mask_pixels) bad("mask has " + std::to_string(n) + " object pixels (need at least " + std::to_string(min_mask_pixels) + ")");
+  if (n < min_mask_pixels) {
+    bad("mask has " + std::to_string(n) + " object pixels (need at least " + std::to_string(min_mask_pixels) + ")" +
+        (n == 0 ? "; object pixels are those above 127" : ""));
+  }
 }
 
 ViewInput CropView(const ViewInput& v, int size, double margin, Crop* crop) {
