@@ -303,7 +303,8 @@ class QuietStderr {
   int saved_ = -1;
 };
 
-Image ReadPng(const std::string& path, bool linearize) {
+// The file decoded as stored (8 or 16 bit, 1-4 channels in OpenCV's BGR(A) order).
+static cv::Mat DecodePng(const std::string& path) {
   RequireReadable(path, "PNG/JPEG image");
   cv::Mat m;
   {
@@ -311,10 +312,15 @@ Image ReadPng(const std::string& path, bool linearize) {
     m = cv::imread(path, cv::IMREAD_UNCHANGED);
   }
   if (m.empty()) throw std::runtime_error("cannot read image '" + path + "': not a decodable PNG/JPEG");
-  const double scale = m.depth() == CV_16U ? 1.0 / 65535.0 : 1.0 / 255.0;
   if (m.depth() != CV_8U && m.depth() != CV_16U) {
     throw std::runtime_error("cannot read image '" + path + "': only 8/16-bit PNG/JPEG supported");
   }
+  return m;
+}
+
+Image ReadPng(const std::string& path, bool linearize) {
+  const cv::Mat m = DecodePng(path);
+  const double scale = m.depth() == CV_16U ? 1.0 / 65535.0 : 1.0 / 255.0;
   const int src_c = m.channels();
   const int c = src_c == 1 ? 1 : 3;
   Image img(m.cols, m.rows, c);
@@ -381,19 +387,33 @@ Image ReadImageLinear(const std::string& path) {
 }
 
 Image ReadMask(const std::string& path) {
-  Image g = ReadPng(path, false);
+  const cv::Mat m = DecodePng(path);
+  const int src_c = m.channels();
+  const float full = m.depth() == CV_16U ? 65535.0f : 255.0f;
+  auto value = [&](int x, int y, int k) {
+    return (m.depth() == CV_8U ? m.ptr<unsigned char>(y)[x * src_c + k] : m.ptr<unsigned short>(y)[x * src_c + k]) / full;
+  };
+  // The channel that holds the mask: grey, else red; but a cut-out (RGBA whose alpha is not one
+  // value everywhere) holds its object in the alpha, whatever its colours are.
+  int k = src_c == 1 ? 0 : 2;
+  if (src_c == 4) {
+    float lo = 1.0f, hi = 0.0f;
+    for (int y = 0; y < m.rows; ++y)
+      for (int x = 0; x < m.cols; ++x) lo = std::min(lo, value(x, y, 3)), hi = std::max(hi, value(x, y, 3));
+    if (hi > lo) k = 3;
+  }
   // A boolean array saved as is (values 0 and 1 only) would read as an empty mask under the > 127
   // rule of docs/CONVENTIONS.md; say so instead of "0 object pixels".
   float top = 0.0f;
-  for (int y = 0; y < g.height; ++y)
-    for (int x = 0; x < g.width; ++x) top = std::max(top, g.at(x, y, 0));
+  for (int y = 0; y < m.rows; ++y)
+    for (int x = 0; x < m.cols; ++x) top = std::max(top, value(x, y, k));
   if (top > 0.0f && top * 255.0f < 1.5f) {
     throw std::runtime_error("mask '" + path + "' holds only the values 0 and 1; object pixels must be above 127 (save it as 0 / 255)");
   }
-  Image m(g.width, g.height, 1);
-  for (int y = 0; y < g.height; ++y)
-    for (int x = 0; x < g.width; ++x) m.at(x, y) = g.at(x, y, 0) * 255.0f > 127.5f ? 1.0f : 0.0f;
-  return m;
+  Image out(m.cols, m.rows, 1);
+  for (int y = 0; y < m.rows; ++y)
+    for (int x = 0; x < m.cols; ++x) out.at(x, y) = value(x, y, k) * 255.0f > 127.5f ? 1.0f : 0.0f;
+  return out;
 }
 
 void WriteMask(const std::string& path, const Image& mask) {

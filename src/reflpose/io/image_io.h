@@ -38,8 +38,10 @@ void WritePng(const std::string& path, const Image& image, bool srgb_encode = tr
 // Reads a linear RGB image by extension: .exr, .hdr/.pic, .png/.jpg/.jpeg (linearised).
 Image ReadImageLinear(const std::string& path);
 
-// Mask from a PNG: 1 where the 8-bit value > 127, else 0 (1 channel). Throws std::runtime_error,
-// saying so, on a PNG that holds only the values 0 and 1 (a boolean array saved as is).
+// Mask from a PNG: 1 where the 8-bit value > 127, else 0 (1 channel). The value is the grey (or
+// red) channel's, or the alpha's in an RGBA cut-out whose alpha is not one value everywhere.
+// Throws std::runtime_error, saying so, on a PNG that holds only the values 0 and 1 (a boolean
+// array saved as is).
 Image ReadMask(const std::string& path);
 // Writes a soft mask (coverage in [0,1], 1 channel) as 8-bit linear PNG.
 void WriteMask(const std::string& path, const Image& mask);

@@ -1,6 +1,8 @@
 #include "reflpose/io/image_io.h"
 
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <unistd.h>
 
 #include <cmath>
@@ -111,6 +113,22 @@ TEST(ImageIo, MaskOfZerosAndOnesIsRefusedWithAReason) {
   m.data = {0.0f, 0.0f, 0.0f, 0.0f};
   WritePng(p, m, false);
   EXPECT_EQ(ReadMask(p).data, (std::vector<float>{0, 0, 0, 0}));
+  std::remove(p.c_str());
+}
+
+TEST(ImageIo, MaskOfACutOutIsItsAlpha) {
+  // A cut-out: bright colours everywhere (red above 127), the object in the alpha.
+  cv::Mat rgba(2, 3, CV_8UC4, cv::Scalar(200, 200, 200, 0));
+  rgba.at<cv::Vec4b>(1, 2)[3] = 255;
+  rgba.at<cv::Vec4b>(0, 0)[3] = 128;
+  const std::string p = TempPath("cut.png");
+  ASSERT_TRUE(cv::imwrite(p, rgba));
+  EXPECT_EQ(ReadMask(p).data, (std::vector<float>{1, 0, 0, 0, 0, 1}));
+  // Opaque everywhere: the colour (red, OpenCV's third channel) holds the mask.
+  cv::Mat opaque(1, 3, CV_8UC4, cv::Scalar(0, 0, 0, 255));
+  opaque.at<cv::Vec4b>(0, 1)[2] = 255;
+  ASSERT_TRUE(cv::imwrite(p, opaque));
+  EXPECT_EQ(ReadMask(p).data, (std::vector<float>{0, 1, 0}));
   std::remove(p.c_str());
 }
 
