@@ -140,6 +140,7 @@ struct BenchMatchArgs {
   bool warp_only_if_more = false;
   bool warp_keep_unwarped = false;
   bool canonical_gbr = false;
+  double shape_weight = 0.0;
   int ransac_min_iterations = SolverOptions{}.step1.ransac.min_iterations;
   int ransac_max_iterations = SolverOptions{}.step1.ransac.max_iterations;
   bool align_normal_mix = RmAlignOptions{}.normal_transfer_mix;
@@ -296,6 +297,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.warp2_accept_any = !a.warp_only_if_more;
   o.matcher.warp2_keep_unwarped = a.warp_keep_unwarped;
   o.matcher.canonical_gbr_features = a.canonical_gbr;
+  o.matcher.normal_shape_weight = a.shape_weight;
   if (!a.warp_tilts.empty()) o.matcher.warp2 = TiltWarpCandidates(a.warp_tilts, a.warp_axes);
   o.solver.step1.ransac.min_iterations = a.ransac_min_iterations;
   o.solver.step1.ransac.max_iterations = a.ransac_max_iterations;
@@ -790,6 +792,7 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_flag("--oracle-warp", m->oracle_warp, "diagnosis: view 2's surface warped by the true point map G1 R21 G2^-1 before its features are extracted (no unwarped candidate)");
   ms->add_option("--warp-tilts", m->warp_tilts, "warped matching: view 2's surface rotated by these tilts [deg] about --warp-axes image-plane axes; the candidate (or the unwarped rows) with the most step-1 inliers is kept")->delimiter(',');
   ms->add_option("--warp-rounds", m->warp_step1_rounds, "warped matching from step 1's model: view 2's surface warped by G21^-T, its features re-extracted, re-matched, step 1 again, this many rounds (0 = off; docs/matching.md \"Warped matching\")")->check(kNonNegative)->capture_default_str();
+  ms->add_option("--shape-weight", m->shape_weight, "> 0: each normal descriptor also carries its pixel's GBR-invariant shape channel with this weight (MatchPipelineOptions::normal_shape_weight; 0 = off)")->check(kNonNegative)->capture_default_str();
   ms->add_flag("--canonical-gbr", m->canonical_gbr, "the normal-map extractor sees each crop's normals at their canonical GBR (core/gbr.h CanonicalGbr)");
   ms->add_flag("--warp-keep-unwarped", m->warp_keep_unwarped, "--warp-rounds: also run without the warp and keep the answer whose RM refinement objective is larger (costs both runs)");
   ms->add_flag("--warp-only-if-more", m->warp_only_if_more, "--warp-rounds: keep a round only when it gives more step-1 inliers (else the rounds stop)");

@@ -169,6 +169,11 @@ TEST_F(Cli, MoreBadInputsGetOneLine) {
                      "--canonical-gbr applies to --kind normal only");
   ExpectOneLineError("train features --kind rmap --hard-negatives 1 --data " + P("no-data") + " --out " + P("m.pt"),
                      "--hard-negatives applies to --kind normal only");
+  ExpectOneLineError("train features --kind rmap --geometry-channels --data " + P("no-data") + " --out " + P("m.pt"),
+                     "--geometry-channels applies to --kind normal only");
+  ExpectOneLineError("train features --init-from " + P("no-model.pt") + " --data " + P("no-data") + " --out " + P("m.pt"),
+                     "no-model.pt: model file not found");
+  ExpectOneLineError("train features --init-step 5 --data " + P("no-data") + " --out " + P("m.pt"), "init_step needs init_model");
   EXPECT_FALSE(fs::exists(P("m.pt")));
   ExpectOneLineError("bench shape --lookup-report --lookup-cells 48 --pairs " + dir_.string(), "--lookup-cells must divide");
   ExpectOneLineError("bench shape --lookup-report --pairs " + P("no-pairs"), "no-pairs");

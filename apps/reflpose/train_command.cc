@@ -27,6 +27,9 @@ void RunTrainFeatures(const TrainFeatureArgs& a) {
   o.gbr_augmentation = !a.no_gbr;
   if (o.canonical_gbr_input && a.kind != "normal") throw CommandError("--canonical-gbr applies to --kind normal only");
   if (o.hard_negative_weight > 0.0 && a.kind != "normal") throw CommandError("--hard-negatives applies to --kind normal only");
+  if (o.geometry_channels && a.kind != "normal") throw CommandError("--geometry-channels applies to --kind normal only");
+  if (!o.init_model.empty() && !std::filesystem::exists(o.init_model))
+    throw CommandError("--init-from " + o.init_model + ": model file not found");
   o.rotation_scale_augmentation = !a.no_rot_scale;
   o.checkpoint_dir = a.checkpoint_dir;
   const std::string bad = o.Check();
@@ -191,6 +194,9 @@ void RegisterTrainCommand(CLI::App& app) {
   sub->add_option("--save-at", a->o.save_at, "also keep model_step<N>.pt snapshots in --checkpoint-dir at these steps")->delimiter(',');
   sub->add_flag("--no-gbr-aug", a->no_gbr, "disable GBR augmentation (the paper's ablation)");
   sub->add_flag("--canonical-gbr", a->o.canonical_gbr_input, "--kind normal: the net sees every input at its canonical GBR (core/gbr.h CanonicalGbr; recorded in the model, applied by every user of it)");
+  sub->add_flag("--geometry-channels", a->o.geometry_channels, "--kind normal: the net also sees 4 GBR-invariant channels of its input's shape (nn/feature_net.h NormalGeometryChannels; recorded in the model)");
+  sub->add_option("--init-from", a->o.init_model, "without a checkpoint to resume: start from this model's weights (a model without --geometry-channels may seed one with them; the new channels start at 0); the optimiser starts afresh");
+  sub->add_option("--init-step", a->o.init_step, "with --init-from: the step to start counting at (the per-step draws depend on it)")->check(kNonNegative)->capture_default_str();
   sub->add_flag("--no-rot-scale-aug", a->no_rot_scale, "disable in-plane rotation and scale augmentation");
   sub->add_flag("--force", a->force, "overwrite --out");
   sub->callback([a]() { RunTrainFeatures(*a); });

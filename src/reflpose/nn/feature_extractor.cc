@@ -96,6 +96,22 @@ class TorchFeatureExtractor : public FeatureExtractor {
 
 }  // namespace
 
+Image NormalGeometryImage(const Image& normals) {
+  if (normals.channels != 3) throw std::runtime_error("NormalGeometryImage: need a 3-channel normal map");
+  torch::Tensor x = torch::zeros({1, 3, normals.height, normals.width});
+  auto a = x.accessor<float, 4>();
+  for (int y = 0; y < normals.height; ++y)
+    for (int xx = 0; xx < normals.width; ++xx)
+      for (int k = 0; k < 3; ++k) a[0][k][y][xx] = normals.at(xx, y, k);
+  const torch::Tensor g = NormalGeometryChannels(x)[0].contiguous();
+  auto ga = g.accessor<float, 3>();
+  Image out(normals.width, normals.height, kGeometryChannels);
+  for (int y = 0; y < normals.height; ++y)
+    for (int xx = 0; xx < normals.width; ++xx)
+      for (int k = 0; k < kGeometryChannels; ++k) out.at(xx, y, k) = ga[k][y][xx];
+  return out;
+}
+
 std::unique_ptr<FeatureExtractor> FeatureExtractor::Load(const std::string& path, int threads) {
   return std::make_unique<TorchFeatureExtractor>(LoadFeatureNet(path), threads);
 }

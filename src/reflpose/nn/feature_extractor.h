@@ -28,4 +28,8 @@ class FeatureExtractor {
   virtual int dimension() const = 0;
 };
 
+// The GBR-invariant geometry channels of an H x W x 3 camera-frame normal map (0 outside the
+// object; nn/feature_net.h NormalGeometryChannels) as an H x W x 4 image, 0 where undefined.
+Image NormalGeometryImage(const Image& normals);
+
 }  // namespace reflpose

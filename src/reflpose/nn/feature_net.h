@@ -22,8 +22,25 @@ struct FeatureNetOptions {
   // The normal-map input is brought to its canonical GBR (core/gbr.h CanonicalGbr) before the
   // net sees it, in training and by every user of the model (FeatureExtractor::Extract).
   bool canonical_gbr_input = false;
+  // Normal-map models only: the net also sees kGeometryChannels channels computed from its
+  // input normals (NormalGeometryChannels), appended before the first UNet. They are exactly
+  // invariant to a GBR of the input (lambda > 0), so they carry the same values at
+  // corresponding pixels of two differently distorted views.
+  bool geometry_channels = false;
   std::string Check() const;
 };
+
+// Fixed (not learned) per-pixel geometry of a distorted normal map: B x 3 x H x W camera-frame
+// normals (0 outside the object) -> B x kGeometryChannels x H x W, 0 where undefined.
+// With p = n_x / (-n_z), q = n_y / (-n_z) (the surface gradient; a GBR maps it to
+// lambda (p, q) + (mu, nu)) smoothed over the mask (Gaussian, sigma 2 px), and the symmetric
+// part H = [[a, b], [b, d]] of its image Jacobian (central differences), the channels are
+// (a + d) / 2s, (a - d) / 2s, b / s with s = |H| (GBR-invariant: H scales by lambda), and
+// log(s / median s over the object) / 3 clamped to [-1, 1] (where the shape bends, relative to
+// the whole object). The sign of det H (elliptic / hyperbolic points) is also invariant to a
+// rotation of the object.
+constexpr int kGeometryChannels = 4;
+torch::Tensor NormalGeometryChannels(const torch::Tensor& normals);
 
 class UNetImpl : public torch::nn::Module {
  public:
@@ -54,5 +71,12 @@ TORCH_MODULE(FeatureNet);
 // std::runtime_error with a one-line message if the file is missing or does not fit.
 void SaveFeatureNet(FeatureNet& net, const std::string& path);
 FeatureNet LoadFeatureNet(const std::string& path);
+
+// Copies the parameters and buffers of `from` into `to` wherever names and shapes agree; the
+// first convolution may have more input channels in `to` (a net widened by geometry channels):
+// its leading channels are copied and the others set to 0, so that the widened net computes the
+// same features as `from` until it is trained. Throws std::runtime_error if any other parameter
+// is missing or has another shape.
+void InitFromNarrower(const FeatureNet& from, FeatureNet& to);
 
 }  // namespace reflpose

@@ -184,6 +184,81 @@ TEST(FeatureTraining, NormalHardNegativesAreTheLookAlikePixelsAwayFromTheTruth) 
   EXPECT_TRUE(qg.grad().defined());
 }
 
+// A dome with two bumps (a hill and a dent), as a B x 3 x H x W normal map; (mu, nu, lambda)
+// distort its gradient like a GBR: (p, q) -> lambda (p, q) + (mu, nu).
+torch::Tensor BumpyDomeNormals(int s, double mu, double nu, double lambda) {
+  torch::Tensor n = torch::zeros({1, 3, s, s});
+  auto a = n.accessor<float, 4>();
+  for (int y = 2; y < s - 2; ++y)
+    for (int x = 2; x < s - 2; ++x) {
+      const double dx = x - 32.0, dy = y - 32.0;
+      double p = -0.02 * dx, q = -0.02 * dy;  // z = -0.01 r^2
+      const double e1 = 20.0 * std::exp(-((x - 24.0) * (x - 24.0) + (y - 28.0) * (y - 28.0)) / 200.0);
+      p += e1 * -(x - 24.0) / 100.0;
+      q += e1 * -(y - 28.0) / 100.0;
+      const double e2 = -8.0 * std::exp(-((x - 40.0) * (x - 40.0) + (y - 40.0) * (y - 40.0)) / 50.0);
+      p += e2 * -(x - 40.0) / 25.0;
+      q += e2 * -(y - 40.0) / 25.0;
+      p = lambda * p + mu;
+      q = lambda * q + nu;
+      const double l = std::sqrt(p * p + q * q + 1.0);
+      a[0][0][y][x] = p / l;
+      a[0][1][y][x] = q / l;
+      a[0][2][y][x] = -1.0 / l;
+    }
+  return n;
+}
+
+TEST(FeatureNet, GeometryChannelsAreInvariantToAGbr) {
+  const torch::Tensor g0 = NormalGeometryChannels(BumpyDomeNormals(64, 0.0, 0.0, 1.0));
+  const torch::Tensor g1 = NormalGeometryChannels(BumpyDomeNormals(64, 0.4, -0.3, 1.6));
+  const torch::Tensor g2 = NormalGeometryChannels(BumpyDomeNormals(64, -0.5, 0.2, 0.6));
+  ASSERT_EQ(g0.sizes(), (std::vector<int64_t>{1, kGeometryChannels, 64, 64}));
+  // Zero outside the object (the two-pixel frame and one more eroded pixel).
+  EXPECT_EQ(g0.narrow(3, 0, 3).abs().max().item<float>(), 0.0f);
+  const torch::Tensor in = g0.narrow(2, 8, 48).narrow(3, 8, 48);
+  EXPECT_GT(in.abs().max().item<float>(), 0.3f);  // the channels do vary over the object
+  EXPECT_LT((g1.narrow(2, 8, 48).narrow(3, 8, 48) - in).abs().max().item<float>(), 2e-3f);
+  EXPECT_LT((g2.narrow(2, 8, 48).narrow(3, 8, 48) - in).abs().max().item<float>(), 2e-3f);
+  // The dome is elliptic (det H > 0: c0^2 > c1^2 + c2^2) and the dent's centre hyperbolic or
+  // concave: the first channel changes sign there.
+  EXPECT_LT(g0[0][0][32][32].item<float>() * g0[0][0][40][40].item<float>(), 0.0f);
+  // A raw-normal difference of the same views is large: what the channels are invariant to.
+  EXPECT_GT((BumpyDomeNormals(64, 0.4, -0.3, 1.6) - BumpyDomeNormals(64, 0.0, 0.0, 1.0)).abs().max().item<float>(), 0.2f);
+  EXPECT_THROW(NormalGeometryChannels(torch::zeros({1, 4, 8, 8})), std::invalid_argument);
+}
+
+TEST(FeatureNet, GeometryChannelNetSeededFromAPlainNetComputesItsFeatures) {
+  torch::manual_seed(11);
+  FeatureNet plain(FeatureNetOptions{});
+  {  // BatchNorm statistics from inputs, so that the output depends on the input
+    torch::NoGradGuard ng;
+    plain->train();
+    for (int i = 0; i < 20; ++i) plain->forward(torch::randn({2, 3, 64, 64}));
+    plain->eval();
+  }
+  FeatureNetOptions go;
+  go.geometry_channels = true;
+  FeatureNet widened(go);
+  InitFromNarrower(plain, widened);
+  widened->eval();
+  torch::NoGradGuard ng;
+  const torch::Tensor x = BumpyDomeNormals(64, 0.3, 0.1, 1.2);
+  EXPECT_TRUE(torch::allclose(plain->forward(x), widened->forward(x), 1e-5, 1e-6));
+  // The sidecar keeps the option; the reverse seeding and a bad option are refused.
+  const std::string path = (std::filesystem::temp_directory_path() / "reflpose_fnet_geom.pt").string();
+  SaveFeatureNet(widened, path);
+  FeatureNet back = LoadFeatureNet(path);
+  EXPECT_TRUE(back->options().geometry_channels);
+  EXPECT_TRUE(torch::allclose(back->forward(x), widened->forward(x), 1e-5, 1e-6));
+  std::filesystem::remove(path);
+  std::filesystem::remove(path + ".json");
+  EXPECT_THROW(InitFromNarrower(widened, plain), std::runtime_error);
+  FeatureNetOptions bad = go;
+  bad.in_channels = 10;
+  EXPECT_THROW(FeatureNet{bad}, std::invalid_argument);
+}
+
 TEST(FeatureNet, LoadErrors) {
   EXPECT_THROW(LoadFeatureNet("/nonexistent/model.pt"), std::runtime_error);
   FeatureNetOptions bad;
@@ -235,7 +310,29 @@ TEST(FeatureTraining, RunsCheckpointsAndResumes) {
   ASSERT_FALSE(lines.empty());
   EXPECT_NE(lines.front().find("resumed"), std::string::npos);
   EXPECT_GE(FeaturePrecisionAt3px(out, {p}, false, 1, 1), 0.0);
+  // A geometry-channel run seeded from that model starts at the given step.
+  const std::string dir2 = dir + "_geom";
+  std::filesystem::remove_all(dir2);
+  FeatureTrainOptions g = o;
+  g.checkpoint_dir = dir2;
+  g.geometry_channels = true;
+  g.init_model = out;
+  g.init_step = 5;
+  g.steps = 6;
+  lines.clear();
+  rep = TrainFeatureNet({p}, {p}, g, dir2 + "/final.pt", [&](const std::string& l) { lines.push_back(l); });
+  EXPECT_EQ(rep.steps_done, 6);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_NE(lines.front().find("initialised from"), std::string::npos);
+  EXPECT_TRUE(LoadFeatureNet(dir2 + "/final.pt")->options().geometry_channels);
+  g.geometry_channels = false;  // a geometry-channel model cannot seed a plain one
+  g.init_model = dir2 + "/final.pt";
+  std::filesystem::remove_all(dir2 + "b");
+  g.checkpoint_dir = dir2 + "b";
+  EXPECT_THROW(TrainFeatureNet({p}, {p}, g, dir2 + "b/final.pt", [](const std::string&) {}), std::runtime_error);
   std::filesystem::remove_all(dir);
+  std::filesystem::remove_all(dir2);
+  std::filesystem::remove_all(dir2 + "b");
 }
 
 

@@ -278,6 +278,8 @@ std::string FeatureTrainOptions::Check() const {
   if (!(hard_negative_min_px >= 0.0)) return "hard_negative_min_px must be >= 0";
   if (!(scale_min > 0 && scale_min <= scale_max)) return "need 0 < scale_min <= scale_max";
   if (threads < 1) return "threads must be >= 1";
+  if (init_step < 0) return "init_step must be >= 0";
+  if (init_step > 0 && init_model.empty()) return "init_step needs init_model";
   return "";
 }
 
@@ -301,9 +303,19 @@ FeatureTrainReport TrainLoop(int in_channels, const std::function<Sample(std::mt
   FeatureNetOptions no;
   no.in_channels = in_channels;
   no.canonical_gbr_input = o.canonical_gbr_input;
+  no.geometry_channels = o.geometry_channels;
   FeatureNet net(no);
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(o.learning_rate));
   int step = checkpoint::Resume(o.checkpoint_dir, net, opt, log);
+  if (step == 0 && !o.init_model.empty()) {
+    FeatureNet from = LoadFeatureNet(o.init_model);
+    if (from->options().in_channels != in_channels || from->options().canonical_gbr_input != o.canonical_gbr_input ||
+        (from->options().geometry_channels && !o.geometry_channels))
+      throw std::runtime_error(o.init_model + ": its inputs differ from this training's (channels, canonical GBR, geometry channels)");
+    InitFromNarrower(from, net);
+    step = o.init_step;
+    log("initialised from " + o.init_model + " at step " + std::to_string(step) + " (optimiser afresh)");
+  }
   const fs::path ck(o.checkpoint_dir);
   auto save_checkpoint = [&]() {
     checkpoint::Save(o.checkpoint_dir, [&](const std::string& p) { SaveFeatureNet(net, p); }, opt, step);

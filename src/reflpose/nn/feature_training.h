@@ -67,6 +67,16 @@ struct FeatureTrainOptions {
   // Normal kind: every network input (after augmentation) is brought to its canonical GBR
   // (core/gbr.h CanonicalGbr), and the saved model says so (FeatureNetOptions).
   bool canonical_gbr_input = false;
+  // Normal kind: the net also sees the GBR-invariant geometry channels of its input
+  // (nn/feature_net.h NormalGeometryChannels), and the saved model says so.
+  bool geometry_channels = false;
+  // Without a checkpoint to resume: start from this model's weights (a net without geometry
+  // channels may seed one with them: their first-layer weights start at 0, so training starts
+  // from the given model's features) and at step init_step (the per-step draws depend on
+  // (seed, step), so a run seeded at a checkpoint's step sees the draws a resumed run would).
+  // The optimiser starts afresh.
+  std::string init_model;
+  int init_step = 0;
   double gbr_sigma = 0.5;            // mu, nu ~ gbr_sigma N(0, 1)
   double log_lambda_sigma = 0.5;     // lambda = exp(log_lambda_sigma N(0, 1))
   bool rotation_scale_augmentation = true;  // random in-plane rotation and scale per view

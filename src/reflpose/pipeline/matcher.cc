@@ -453,8 +453,26 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   auto feature_input = [&](const Image& normals, const Image& mask) {
     return o.canonical_gbr_features ? DistortNormalMap(normals, mask, CanonicalGbr(normals, mask)) : normals;
   };
-  const FeatureMatrix F1 = extractor->Extract(feature_input(c1.normals, c1.mask), c1.mask, &P1);
-  const FeatureMatrix F2 = extractor->Extract(feature_input(c2.normals, c2.mask), c2.mask, &P2);
+  // With o.normal_shape_weight > 0, each descriptor also carries its pixel's shape channel.
+  auto with_shape = [&](FeatureMatrix F, const FeatureMatrix& P, const Image& normals) {
+    const double w = o.normal_shape_weight;
+    if (!(w > 0.0)) return F;
+    const Image g = NormalGeometryImage(normals);
+    FeatureMatrix out(F.rows(), F.cols() + 2);
+    const double scale = 1.0 / std::sqrt(1.0 + w * w);
+    for (Eigen::Index i = 0; i < F.rows(); ++i) {
+      const int x = std::clamp(static_cast<int>(std::floor(P(i, 0))), 0, g.width - 1);
+      const int y = std::clamp(static_cast<int>(std::floor(P(i, 1))), 0, g.height - 1);
+      const double c0 = g.at(x, y, 0);
+      const bool defined = g.at(x, y, 3) != 0.0f || c0 != 0.0f;  // 0 where undefined
+      out.row(i).head(F.cols()) = F.row(i) * static_cast<float>(scale);
+      out(i, F.cols()) = defined ? static_cast<float>(w * std::cos(0.5 * M_PI * c0) * scale) : 0.0f;
+      out(i, F.cols() + 1) = defined ? static_cast<float>(w * std::sin(0.5 * M_PI * c0) * scale) : 0.0f;
+    }
+    return out;
+  };
+  const FeatureMatrix F1 = with_shape(extractor->Extract(feature_input(c1.normals, c1.mask), c1.mask, &P1), P1, c1.normals);
+  const FeatureMatrix F2 = with_shape(extractor->Extract(feature_input(c2.normals, c2.mask), c2.mask, &P2), P2, c2.normals);
   r.time_features_s = Since(t);
 
   t = std::chrono::steady_clock::now();
@@ -512,7 +530,7 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     auto tk = std::chrono::steady_clock::now();
     const WarpedView w = WarpViewLinear(c2.normals, c2.mask, D2, A, o.work_size, o.margin);
     FeatureMatrix Pw;
-    const FeatureMatrix Fw = extractor->Extract(feature_input(w.normals, w.mask), w.mask, &Pw);
+    const FeatureMatrix Fw = with_shape(extractor->Extract(feature_input(w.normals, w.mask), w.mask, &Pw), Pw, w.normals);
     r.time_features_s += Since(tk);
     tk = std::chrono::steady_clock::now();
     FeatureMatrix Ps = Pw;  // the source position of every warped pixel

@@ -99,6 +99,11 @@ struct MatchPipelineOptions {
   // (core/gbr.h CanonicalGbr) instead of the given ones; rows, RMs and step 1 keep the given
   // normals. Set from the model's sidecar ("canonical_gbr_input") or by hand.
   bool canonical_gbr_features = false;
+  // > 0 (opt-in): each normal descriptor gets the GBR-invariant shape channel c0 of its pixel
+  // (nn/feature_extractor.h NormalGeometryImage) appended as w (cos(pi/2 c0), sin(pi/2 c0)),
+  // so that the similarity becomes (f1.f2 + w^2 cos(pi/2 (c0_1 - c0_2))) / (1 + w^2): pixels
+  // whose local shape (elliptic, parabolic, hyperbolic) differs lose similarity. 0 = off.
+  double normal_shape_weight = 0.0;
   // A second step-1 candidate (opt-in; align matcher): step 1 again on the normal-map rows
   // outside the first model's hard inliers (sequential RANSAC); the dense step and the RM
   // alignment run from each model, and the answer whose refinement objective is larger is kept.

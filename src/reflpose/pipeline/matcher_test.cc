@@ -568,6 +568,27 @@ TEST_F(Matcher, WarpedMatchingKeepsViewTwosOwnPixels) {
   std::printf("[warped matching] inliers %d (unwarped %d), mean |uv2 - uv1 - shift| %.3f px\n", n, plain_inliers, e / n);
 }
 
+TEST_F(Matcher, ShapeChannelSimilarityKeepsTheTrueShift) {
+  // normal_shape_weight appends each pixel's GBR-invariant shape channel to its descriptor; on
+  // two shifted views of the same surface the channel agrees at the true correspondences, so
+  // the inliers must stay within a pixel of the true shift.
+  ShiftedBlobs b;
+  b.o.normal_shape_weight = 0.5;
+  const MatchResult r = MatchViews(b.v1, b.v2, b.o);
+  ASSERT_TRUE(r.step1.ok);
+  double e = 0.0;
+  int n = 0;
+  for (size_t i = 0; i < r.corrs.pixel_normal.size(); ++i) {
+    if (!r.step1.inliers[i]) continue;
+    const PixelNormalCorr& c = r.corrs.pixel_normal[i];
+    e += (c.uv2 - c.uv1 - Vec2(kShiftX, kShiftY)).norm();
+    ++n;
+  }
+  ASSERT_GT(n, 20);
+  EXPECT_LT(e / n, 1.0);
+  std::printf("[shape channel] inliers %d, mean |uv2 - uv1 - shift| %.3f px\n", n, e / n);
+}
+
 TEST_F(Matcher, WarpedAndUnwarpedAnswersAreComparedWhenAsked) {
   // warp2_keep_unwarped runs the pipeline with and without the warp; R21 = I aligns no RM, so
   // neither answer has an objective and the unwarped one is kept, said in the note.
