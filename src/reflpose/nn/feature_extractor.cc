@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "reflpose/core/gbr.h"
+#include "reflpose/nn/checkpoint.h"
 #include "reflpose/nn/feature_net.h"
 
 namespace reflpose {
@@ -98,18 +99,7 @@ class TorchFeatureExtractor : public FeatureExtractor {
 
 Image NormalGeometryImage(const Image& normals) {
   if (normals.channels != 3) throw std::runtime_error("NormalGeometryImage: need a 3-channel normal map");
-  torch::Tensor x = torch::zeros({1, 3, normals.height, normals.width});
-  auto a = x.accessor<float, 4>();
-  for (int y = 0; y < normals.height; ++y)
-    for (int xx = 0; xx < normals.width; ++xx)
-      for (int k = 0; k < 3; ++k) a[0][k][y][xx] = normals.at(xx, y, k);
-  const torch::Tensor g = NormalGeometryChannels(x)[0].contiguous();
-  auto ga = g.accessor<float, 3>();
-  Image out(normals.width, normals.height, kGeometryChannels);
-  for (int y = 0; y < normals.height; ++y)
-    for (int xx = 0; xx < normals.width; ++xx)
-      for (int k = 0; k < kGeometryChannels; ++k) out.at(xx, y, k) = ga[k][y][xx];
-  return out;
+  return TensorToImage(NormalGeometryChannels(ImageToTensor(normals, 3).unsqueeze(0))[0]);
 }
 
 std::unique_ptr<FeatureExtractor> FeatureExtractor::Load(const std::string& path, int threads) {

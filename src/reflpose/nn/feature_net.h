@@ -35,7 +35,8 @@ struct FeatureNetOptions {
 // With p = n_x / (-n_z), q = n_y / (-n_z) (the surface gradient; a GBR maps it to
 // lambda (p, q) + (mu, nu)) smoothed over the mask (Gaussian, sigma 2 px), and the symmetric
 // part H = [[a, b], [b, d]] of its image Jacobian (central differences), the channels are
-// (a + d) / 2s, (a - d) / 2s, b / s with s = |H| (GBR-invariant: H scales by lambda), and
+// (a + d) / 2s, (a - d) / 2s, b / s with s = sqrt(((a + d) / 2)^2 + ((a - d) / 2)^2 + b^2), a unit
+// vector (GBR-invariant: H scales by lambda), and
 // log(s / median s over the object) / 3 clamped to [-1, 1] (where the shape bends, relative to
 // the whole object). The sign of det H (elliptic / hyperbolic points) is also invariant to a
 // rotation of the object.

@@ -463,8 +463,8 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     for (Eigen::Index i = 0; i < F.rows(); ++i) {
       const int x = std::clamp(static_cast<int>(std::floor(P(i, 0))), 0, g.width - 1);
       const int y = std::clamp(static_cast<int>(std::floor(P(i, 1))), 0, g.height - 1);
-      const double c0 = g.at(x, y, 0);
-      const bool defined = g.at(x, y, 3) != 0.0f || c0 != 0.0f;  // 0 where undefined
+      const double c0 = g.at(x, y, 0), c1 = g.at(x, y, 1), c2 = g.at(x, y, 2);
+      const bool defined = c0 * c0 + c1 * c1 + c2 * c2 > 0.5;  // a unit (c0, c1, c2); all 0 where undefined
       out.row(i).head(F.cols()) = F.row(i) * static_cast<float>(scale);
       out(i, F.cols()) = defined ? static_cast<float>(w * std::cos(0.5 * M_PI * c0) * scale) : 0.0f;
       out(i, F.cols() + 1) = defined ? static_cast<float>(w * std::sin(0.5 * M_PI * c0) * scale) : 0.0f;
