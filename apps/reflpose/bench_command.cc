@@ -113,6 +113,9 @@ void RunBenchSolver(const BenchSolverArgs& a) {
 struct BenchMatchArgs {
   std::string pairs, model, model_rmap, out, rm_matcher = "align";
   int max_pairs = 0, threads = 2, guided_rounds = 1, position_rounds = MatchPipelineOptions{}.position_rounds;
+  int top_k = MatchBenchOptions{}.top_k;
+  bool swap_views = false, mirror_views = false;
+  double distinct_weight = MatchPipelineOptions{}.distinct_weight_power;
   double position_window = MatchPipelineOptions{}.position_window, position_prior = MatchPipelineOptions{}.position_prior_px;
   uint64_t seed = 1;
   bool no_distort = false, no_mutual = false, force = false, solve = false, guided = false, diagnose = false, no_refine_align = false;
@@ -283,6 +286,9 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.distort = !a.no_distort;
   o.noise_deg = a.noise;
   o.max_pairs = a.max_pairs;
+  o.top_k = a.top_k;
+  o.swap_views = a.swap_views;
+  o.mirror_views = a.mirror_views;
   o.seed = a.seed;
   o.solve = a.solve;
   o.diagnose = a.diagnose;
@@ -293,11 +299,15 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.solver.step1.ransac.seed = a.ransac_seed;
   o.matcher.second_step1 = a.second_step1;
   o.oracle_warp = a.oracle_warp;
+  if ((a.swap_views || a.mirror_views) && (a.diagnose || a.oracle_warp)) {
+    throw CommandError("--swap-views and --mirror-views do not go with --diagnose or --oracle-warp");
+  }
   o.matcher.warp2_step1_rounds = a.warp_step1_rounds;
   o.matcher.warp2_accept_any = !a.warp_only_if_more;
   o.matcher.warp2_keep_unwarped = a.warp_keep_unwarped;
   o.matcher.canonical_gbr_features = a.canonical_gbr;
   o.matcher.normal_shape_weight = a.shape_weight;
+  o.matcher.distinct_weight_power = a.distinct_weight;
   if (!a.warp_tilts.empty()) o.matcher.warp2 = TiltWarpCandidates(a.warp_tilts, a.warp_axes);
   o.solver.step1.ransac.min_iterations = a.ransac_min_iterations;
   o.solver.step1.ransac.max_iterations = a.ransac_max_iterations;
@@ -343,6 +353,11 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   int vpairs = 0, vwith = 0, v200 = 0;
   double dm = 0.0, dprec = 0.0;  // dense step 1's rows
   int dpairs = 0, dwith = 0, d200 = 0;
+  // The top_k most distinctive matches of each pair: of all, and of step 1's inliers.
+  double tprec = 0.0, tvprec = 0.0;
+  int twith = 0, tfull = 0, tvwith = 0, tvfull = 0;
+  double tsprec = 0.0;  // ranked by similarity instead
+  int tswith = 0;
   std::vector<double> errs, pmatch, rmatch;
   nlohmann::json j;
   for (const auto& p : res) {
@@ -358,6 +373,20 @@ void RunBenchMatch(const BenchMatchArgs& a) {
       if (p.matches) { prec += p.precision; ++with; }
     }
     if (p.rm_matches) { rprec += p.rm_precision; ++rwith; }
+    if (p.top_correct >= 0 && p.top > 0) {
+      tprec += static_cast<double>(p.top_correct) / p.top;
+      ++twith;
+      if (p.top >= a.top_k) ++tfull;
+    }
+    if (p.top_similar_correct >= 0 && p.top_similar > 0) {
+      tsprec += static_cast<double>(p.top_similar_correct) / p.top_similar;
+      ++tswith;
+    }
+    if (p.top_verified_correct >= 0 && p.top_verified > 0) {
+      tvprec += static_cast<double>(p.top_verified_correct) / p.top_verified;
+      ++tvwith;
+      if (p.top_verified >= a.top_k) ++tvfull;
+    }
     if (p.verified >= 0) {
       ++vpairs;
       vm += p.verified;
@@ -387,6 +416,15 @@ void RunBenchMatch(const BenchMatchArgs& a) {
         row["warp2_inliers"] = p.warp2_inliers;
       }
       row["step1_inliers_correct"] = p.verified_correct;
+    }
+    if (p.top_correct >= 0) {
+      row["top_k_matches"] = p.top;
+      row["top_k_correct"] = p.top_correct;
+      row["top_k_by_similarity_correct"] = p.top_similar_correct;
+    }
+    if (p.top_verified_correct >= 0) {
+      row["top_k_step1_inliers"] = p.top_verified;
+      row["top_k_step1_inliers_correct"] = p.top_verified_correct;
     }
     if (p.dense_rows >= 0) {
       row["dense_rows"] = p.dense_rows;
@@ -448,6 +486,17 @@ void RunBenchMatch(const BenchMatchArgs& a) {
                 "(pairs with inliers) %.4f, %d pairs with >= 200\n",
                 vpairs, vm / vpairs, vwith ? vprec / vwith : 0.0, v200);
   }
+  if (twith) {
+    std::printf("  the %d most distinctive matches of each pair (all of them where fewer): mean precision (pairs with "
+                "matches) %.4f, %d of %d pairs have %d\n",
+                a.top_k, tprec / twith, tfull, twith, a.top_k);
+    if (tswith) std::printf("  the %d most similar matches of each pair: mean precision (pairs with matches) %.4f\n", a.top_k, tsprec / tswith);
+  }
+  if (tvwith) {
+    std::printf("  the %d most distinctive step-1 inliers of each pair: mean precision (pairs with inliers) %.4f, %d of "
+                "%d pairs have %d\n",
+                a.top_k, tvprec / tvwith, tvfull, tvwith, a.top_k);
+  }
   if (dpairs) {
     std::printf("  dense step-1 rows (the refined model's correspondences, %d pairs where it ran): mean %.1f, mean "
                 "precision (pairs with rows) %.4f, %d pairs with >= 200\n",
@@ -472,6 +521,16 @@ void RunBenchMatch(const BenchMatchArgs& a) {
     j["summary"]["mean_step1_inliers"] = vm / vpairs;
     j["summary"]["mean_step1_inlier_precision"] = vwith ? vprec / vwith : 0.0;
     j["summary"]["step1_pairs_with_200_inliers"] = v200;
+  }
+  if (twith) {
+    j["summary"]["top_k"] = a.top_k;
+    j["summary"]["mean_top_k_precision"] = tprec / twith;
+    j["summary"]["pairs_with_top_k_matches"] = tfull;
+    if (tswith) j["summary"]["mean_top_k_by_similarity_precision"] = tsprec / tswith;
+  }
+  if (tvwith) {
+    j["summary"]["mean_top_k_step1_inlier_precision"] = tvprec / tvwith;
+    j["summary"]["pairs_with_top_k_step1_inliers"] = tvfull;
   }
   if (dpairs) {
     j["summary"]["dense_pairs"] = dpairs;
@@ -646,6 +705,9 @@ struct BenchPairsArgs {
   std::string model_normal_noaug = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_nogbr/model.pt";
   int max_pairs = 0;
   bool force = false;
+  bool gt_normals = false;
+  double gt_noise = PairsBenchOptions{}.noise_deg;
+  uint64_t gt_seed = PairsBenchOptions{}.seed;
 };
 
 void RunBenchPairs(const BenchPairsArgs& a) {
@@ -659,6 +721,9 @@ void RunBenchPairs(const BenchPairsArgs& a) {
   o.baseline.seed = a.common.seed;
   o.max_pairs = a.max_pairs;
   o.outputs_dir = a.outputs_dir;
+  o.gt_normals = a.gt_normals;
+  o.noise_deg = a.gt_noise;
+  o.seed = a.gt_seed;
   const std::string bad = o.Check();
   if (!bad.empty()) throw CommandError("invalid option: " + bad);
   if (!a.outputs_dir.empty()) PrepareOutputDir(a.outputs_dir, a.force);
@@ -686,7 +751,7 @@ void RunBenchPairs(const BenchPairsArgs& a) {
     j["rows"].push_back({{"pair", r.pair}, {"method", r.method}, {"ok", r.ok}, {"error_deg", r.ok ? nlohmann::json(r.error_deg) : nlohmann::json()},
                          {"message", r.message}, {"time_s", r.time_s}, {"matches", r.matches}, {"inliers", r.inliers},
                          {"reflection_matches", r.reflection_matches}, {"reflection_inliers", r.reflection_inliers},
-                         {"round_errors_deg", r.round_errors_deg},
+                         {"round_errors_deg", r.round_errors_deg}, {"round0_rm_scores", r.round0_rm_scores}, {"kept_round", r.kept_round},
                          {"silhouette_mismatch", r.silhouette_mismatch >= 0.0 ? nlohmann::json(r.silhouette_mismatch) : nlohmann::json(nullptr)}});
   }
   for (const PairsBenchSummary& s : sum) {
@@ -757,6 +822,9 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--refine-keep", m->refine_keep, "align refinement: starts continued after the screening")->check(kPositive)->capture_default_str();
   ms->add_flag("--diagnose", m->diagnose, "align matcher: per-pair step-1 angles and G21 against the truth and the sweep score at the chosen eta, the true eta and the true transfer (JSON \"diagnostics\")");
   ms->add_option("--max-pairs", m->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
+  ms->add_flag("--swap-views", m->swap_views, "run every pair as (view 2, view 1); the rotation is mapped back to R21 (a test-time variant; no pixel precision)");
+  ms->add_flag("--mirror-views", m->mirror_views, "mirror both views left to right (image, mask, normal x); the rotation is mapped back (a test-time variant; no pixel precision)");
+  ms->add_option("--top-k", m->top_k, "also report the precision of each pair's K most distinctive matches")->check(kPositive)->capture_default_str();
   ms->add_option("--spread-fraction", m->spread_fraction, "candidate-spread filter fraction")->capture_default_str();
   ms->add_option("--noise", m->noise, "normal noise [deg]")->capture_default_str();
   ms->add_option("--threads", m->threads, "torch threads")->check(CLI::Range(1, 256))->capture_default_str();
@@ -792,6 +860,7 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_flag("--oracle-warp", m->oracle_warp, "diagnosis: view 2's surface warped by the true point map G1 R21 G2^-1 before its features are extracted (no unwarped candidate)");
   ms->add_option("--warp-tilts", m->warp_tilts, "warped matching: view 2's surface rotated by these tilts [deg] about --warp-axes image-plane axes; the candidate (or the unwarped rows) with the most step-1 inliers is kept")->delimiter(',');
   ms->add_option("--warp-rounds", m->warp_step1_rounds, "warped matching from step 1's model: view 2's surface warped by G21^-T, its features re-extracted, re-matched, step 1 again, this many rounds (0 = off; docs/matching.md \"Warped matching\")")->check(kNonNegative)->capture_default_str();
+  ms->add_option("--distinct-weight", m->distinct_weight, "> 0: each pixel row weighs ((f - r) / f)^P in step 1 and the solver, r its second-best / best similarity, f the spread fraction (MatchPipelineOptions::distinct_weight_power; 0 = off)")->check(kNonNegative)->capture_default_str();
   ms->add_option("--shape-weight", m->shape_weight, "> 0: each normal descriptor also carries its pixel's GBR-invariant shape channel with this weight (MatchPipelineOptions::normal_shape_weight; 0 = off)")->check(kNonNegative)->capture_default_str();
   ms->add_flag("--canonical-gbr", m->canonical_gbr, "the normal-map extractor sees each crop's normals at their canonical GBR (core/gbr.h CanonicalGbr)");
   ms->add_flag("--warp-keep-unwarped", m->warp_keep_unwarped, "--warp-rounds: also run without the warp and keep the answer whose RM refinement objective is larger (costs both runs)");
@@ -837,6 +906,9 @@ void RegisterBenchCommand(CLI::App& app) {
       ->delimiter(',')->capture_default_str();
   ps->add_option("--max-pairs", bp->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
   AddEstimateCliOptions(ps, &bp->common);
+  ps->add_flag("--gt-normals", bp->gt_normals, "the estimate methods take each pair's ground-truth normals (normal1/2.exr) under a random GBR per view plus noise, drawn as `bench match` draws them, instead of the networks', with the matcher's and solver's library defaults");
+  ps->add_option("--gt-noise", bp->gt_noise, "--gt-normals: noise on the distorted normals [deg]")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ps->add_option("--gt-seed", bp->gt_seed, "--gt-normals: seed of the GBR and noise draws (that of `bench match --seed`)")->capture_default_str();
   ps->add_option("--model-normal-noaug", bp->model_normal_noaug, "extractor trained without GBR augmentation (no-aug)")->capture_default_str();
   ps->add_option("--out", bp->out, "output directory: pairs.json (per-pair rows, summary) and table.txt");
   ps->add_option("--outputs-dir", bp->outputs_dir, "write every estimate's outputs (pose.json, matches.png, cameras.png, ...) here");

@@ -49,6 +49,7 @@ void ApplyMatcherCliArgs(const MatcherCliArgs& a, MatchPipelineOptions* o) {
 
 void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a) {
   sub->add_option("--rounds", a->rounds, "joint refinement rounds (0 = none)")->check(kNonNegative)->capture_default_str();
+  sub->add_option("--keep-round", a->keep_round, "the answer: the round whose pose scores best on round 0's RMs (best-rm), or the last round that solved (last, the paper's)")->check(CLI::IsMember({"last", "best-rm"}))->capture_default_str();
   sub->add_option("--model-sfs", a->model_sfs, "single-view model")->capture_default_str();
   sub->add_option("--model-normal", a->model_normal, "normal-map feature extractor")->capture_default_str();
   sub->add_option("--threads", a->threads, "torch threads")->check(CLI::Range(1, 256))->capture_default_str();
@@ -72,6 +73,7 @@ EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
     o.matcher.rm_align.refine_pixel_weight = RmAlignOptions{}.refine_pixel_weight;
   }
   o.rounds = a.rounds;
+  o.keep_round = a.keep_round;
   o.threads = a.threads;
   o.solver.step1.ransac.seed = a.seed;
   o.solver.step1.normal_threshold_deg = a.normal_threshold;

@@ -34,6 +34,7 @@ struct EstimateCliArgs {
   std::string model_sfs;     // default: models/sfs/model.pt of the source tree
   std::string model_normal;  // default: models/feature_normal_gbr/model.pt
   int rounds = 3, threads = 2;
+  std::string keep_round = "best-rm";
   double normal_threshold = 20.0, reflection_threshold = 10.0;
   uint64_t seed = 1;
   bool step1_depth = false;

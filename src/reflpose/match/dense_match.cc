@@ -42,6 +42,7 @@ std::vector<DenseMatch> MatchDense(const FeatureMatrix& F1, const FeatureMatrix&
 
   std::vector<int> best_j(n1, -1);
   std::vector<float> best_s(n1, -2.0f);
+  std::vector<float> second_s(n1, -2.0f);
   std::vector<char> keep(n1, 0);
   std::vector<float> col_best(n2, -2.0f);
   std::vector<int> col_arg(n2, -1);
@@ -71,17 +72,23 @@ std::vector<DenseMatch> MatchDense(const FeatureMatrix& F1, const FeatureMatrix&
       best_s[i] = sb;
       if (!(sb > o.min_similarity) || sb <= -1.0f) continue;
       bool ok = true;
+      // The best similarity outside radius^2 r2 of the best (a second pass for kept spread rows).
+      auto second_outside = [&](double r2) {
+        float second = -2.0f;
+        for (Eigen::Index j = 0; j < n2; ++j) {
+          if (row[j] > second && (P2.row(j) - P2.row(jb)).squaredNorm() > r2) second = row[j];
+        }
+        return second;
+      };
       if (o.filter == MatchFilter::kCandidateSpread) {
         const float thr = static_cast<float>(o.spread_fraction * sb);
         for (Eigen::Index j = 0; j < n2 && ok; ++j) {
           if (row[j] >= thr && (P2.row(j) - P2.row(jb)).squaredNorm() > r2_spread) ok = false;
         }
+        if (ok) second_s[i] = second_outside(r2_spread);
       } else {
-        float second = -2.0f;
-        for (Eigen::Index j = 0; j < n2; ++j) {
-          if (row[j] > second && (P2.row(j) - P2.row(jb)).squaredNorm() > r2_neigh) second = row[j];
-        }
-        ok = second < o.ratio * sb;
+        second_s[i] = second_outside(r2_neigh);
+        ok = second_s[i] < o.ratio * sb;
       }
       keep[i] = ok;
     }
@@ -93,7 +100,7 @@ std::vector<DenseMatch> MatchDense(const FeatureMatrix& F1, const FeatureMatrix&
       const int back = col_arg[j];
       if (back < 0 || (P1.row(back) - P1.row(i)).squaredNorm() > r2_mutual) continue;
     }
-    out.push_back(DenseMatch{static_cast<int>(i), j, best_s[i]});
+    out.push_back(DenseMatch{static_cast<int>(i), j, best_s[i], second_s[i]});
   }
   return out;
 }

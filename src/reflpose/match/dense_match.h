@@ -36,6 +36,10 @@ struct DenseMatch {
   int i = 0;                // row in view 1
   int j = 0;                // row in view 2
   float similarity = 0.0f;  // cosine similarity
+  // The best similarity of a view-2 row outside the filter's radius around j (spread_radius for
+  // kCandidateSpread, neighbourhood_radius for kRatio); -2 when every row is inside. second /
+  // similarity ranks the matches by how distinctive they are (lower = more distinctive).
+  float second = -2.0f;
 };
 
 // Optional gate on a block of similarities: called with the block's first view-1 row and the

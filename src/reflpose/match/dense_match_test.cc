@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <numeric>
 #include <random>
 
@@ -48,6 +49,42 @@ TEST(DenseMatch, RecoversASyntheticPermutation) {
       EXPECT_EQ(x.j, perm[x.i]);
       EXPECT_NEAR(x.similarity, 1.0f, 1e-5f);
     }
+  }
+}
+
+// DenseMatch::second is the best similarity outside the filter's radius, as a brute-force scan
+// finds it, for both filters; it ranks a noisy copy's matches below the exact ones.
+TEST(DenseMatch, SecondIsTheBestSimilarityOutsideTheRadius) {
+  const int n = 400;
+  const FeatureMatrix F1 = RandomFeatures(n, 16, 3), P1 = GridPositions(n);
+  FeatureMatrix F2 = F1 + 0.3f * RandomFeatures(n, 16, 4);
+  for (int i = 0; i < n / 2; ++i) F2.row(i) = F1.row(i);  // the first half exact, the rest noisy
+  NormalizeRows(&F2);
+  const FeatureMatrix P2 = P1;
+  for (MatchFilter f : {MatchFilter::kCandidateSpread, MatchFilter::kRatio}) {
+    DenseMatchOptions o;
+    o.filter = f;
+    o.spread_fraction = 0.9;
+    o.ratio = 0.95;
+    o.spread_radius = o.neighbourhood_radius = 2.0;
+    o.block_rows = 64;
+    const auto m = MatchDense(F1, P1, F2, P2, o);
+    ASSERT_GT(m.size(), static_cast<size_t>(n / 4));
+    double exact = 0.0, noisy = 0.0;
+    int n_exact = 0, n_noisy = 0;
+    for (const auto& x : m) {
+      float want = -2.0f;
+      for (int j = 0; j < n; ++j) {
+        if ((P2.row(j) - P2.row(x.j)).squaredNorm() > 4.0f) want = std::max(want, F1.row(x.i).dot(F2.row(j)));
+      }
+      EXPECT_NEAR(x.second, want, 1e-5f) << "row " << x.i;
+      EXPECT_LT(x.second, (f == MatchFilter::kRatio ? o.ratio : o.spread_fraction) * x.similarity + 1e-6f);
+      (x.i < n / 2 ? exact : noisy) += x.second / x.similarity;
+      ++(x.i < n / 2 ? n_exact : n_noisy);
+    }
+    ASSERT_GT(n_exact, 0);
+    ASSERT_GT(n_noisy, 0);
+    EXPECT_LT(exact / n_exact, noisy / n_noisy);
   }
 }
 

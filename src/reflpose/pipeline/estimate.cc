@@ -104,7 +104,9 @@ std::string EstimateOptions::Check() const {
   if (!(consolidate_sigma_px > 0.0)) return "consolidate_sigma_px must be > 0";
   if (threads < 1) return "threads must be >= 1";
   if (seed != "auto" && seed != "two-step") return "seed must be auto or two-step";
+  if (keep_round != "last" && keep_round != "best-rm") return "keep_round must be last or best-rm";
   if (single_view.work_size != matcher.work_size) return "single-view and matcher working sizes differ";
+  if (normals1.empty() != normals2.empty()) return "give both views' normal maps or neither";
   std::string s = single_view.Check();
   if (!s.empty()) return s;
   return solver.Check();
@@ -199,10 +201,32 @@ SingleViewPair RunSingleViews(const Image& image1_in, const Image& mask1, const 
   auto tell = [&](const std::string& s) {
     if (say) say(s);
   };
-  tell("single view: view 1");
-  p.view1 = EstimateSingleView(Scaled(image1_in, p.intensity_scale), mask1, sv);
-  tell("single view: view 2");
-  p.view2 = EstimateSingleView(Scaled(image2_in, p.intensity_scale), mask2, sv);
+  if (!o.normals1.empty()) {  // given normals (EstimateOptions::normals1, normals2): no networks
+    auto given = [&](const Image& image, const Image& mask, const Image& normals, const char* name) {
+      ValidateViewInput(ViewInput{image, mask, normals}, name, o.single_view.min_mask_pixels, true);
+      SingleViewResult r;
+      const ViewInput c = CropView(ViewInput{Scaled(image, p.intensity_scale), mask, normals}, o.matcher.work_size,
+                                   o.matcher.margin, &r.crop);
+      r.input.image = c.image;
+      r.input.mask = c.mask;
+      r.input.init_normals = c.normals;
+      r.net_normals = r.normals = c.normals;
+      r.rm = EstimateRm(c.normals, c.image, c.mask, o.matcher.rm);
+      r.normals_full = normals;
+      for (int y = 0; y < mask.height; ++y)
+        for (int x = 0; x < mask.width; ++x)
+          if (!(mask.at(x, y) > 0.5f)) for (int k = 0; k < 3; ++k) r.normals_full.at(x, y, k) = 0.0f;
+      return r;
+    };
+    tell("given normals: cropping both views");
+    p.view1 = given(image1_in, mask1, o.normals1, "view 1");
+    p.view2 = given(image2_in, mask2, o.normals2, "view 2");
+  } else {
+    tell("single view: view 1");
+    p.view1 = EstimateSingleView(Scaled(image1_in, p.intensity_scale), mask1, sv);
+    tell("single view: view 2");
+    p.view2 = EstimateSingleView(Scaled(image2_in, p.intensity_scale), mask2, sv);
+  }
   p.time_s = Since(t);
   char line[256];
   std::snprintf(line, sizeof line, "single view: done in %.2f s", p.time_s);
@@ -248,6 +272,18 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
   Gbr total1, total2;  // accumulated undistortion of the network normals
   Mat3 prev_R = Mat3::Identity();
   bool have_prev = false;
+  // keep_round "best-rm": round 0's RMs, and the state of the best-scoring round so far.
+  RmGrid round0_rm1, round0_rm2;
+  struct Kept {
+    int round = -1;
+    double score = -1.0;
+    MatchResult match;
+    SolverReport report;
+    ViewInput c1, c2;
+    Gbr total1, total2;
+    Mat3 R21 = Mat3::Identity();
+  } kept;
+  const bool best_rm = o.keep_round == "best-rm" && o.use_rm;
   for (int round = 0; round <= o.rounds; ++round) {
     EstimateRound rr;
     rr.round = round;
@@ -289,6 +325,10 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     t = std::chrono::steady_clock::now();
     MatchResult m = MatchCropped(n1, res.view1.crop, std::move(rm1), n2, res.view2.crop, std::move(rm2), mo);
     rr.time_match_s = Since(t);
+    if (round == 0 && o.use_rm) {
+      round0_rm1 = m.rm1;
+      round0_rm2 = m.rm2;
+    }
     rr.pixel_matches = static_cast<int>(m.corrs.pixel_normal.size());
     rr.reflection_matches = static_cast<int>(m.corrs.reflection.size());
     rr.match_note = m.note;
@@ -346,6 +386,10 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     }
     rr.time_solve_s = Since(t);
     if (rr.ok && have_prev) rr.change_deg = RotationErrorDeg(rr.R21, prev_R);
+    if (rr.ok && o.use_rm && !round0_rm1.empty()) {
+      rr.round0_rm_score = RmAlignmentScore(round0_rm1, round0_rm2, ComposeGbr(next1, rr.g1), rr.R21, ComposeGbr(next2, rr.g2),
+                                            mo.rm_align);
+    }
     const double round_s = Since(t_round);
     if (round == 0) {
       res.time_match_s = rr.time_rm_s + rr.time_match_s;
@@ -379,11 +423,31 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     res.no_rm = std::move(nr);
     res.R21 = rr.R21;
     res.ok = true;
+    res.kept_round = round;
     prev_R = rr.R21;
     have_prev = true;
+    if (best_rm && (kept.round < 0 || rr.round0_rm_score > kept.score)) {
+      kept = Kept{round, rr.round0_rm_score, res.match, res.report, c1, c2, total1, total2, res.R21};
+    }
+  }
+  std::string kept_note;
+  if (best_rm && kept.round >= 0 && kept.round != res.kept_round) {
+    std::snprintf(line, sizeof line, "round %d's pose is kept: it scores best on round 0's RMs (%.4f)", kept.round, kept.score);
+    kept_note = line;
+    say(kept_note);
+    res.kept_round = kept.round;
+    res.match = std::move(kept.match);
+    res.report = std::move(kept.report);
+    c1 = std::move(kept.c1);
+    c2 = std::move(kept.c2);
+    total1 = kept.total1;
+    total2 = kept.total2;
+    res.R21 = kept.R21;
   }
   if (!res.ok) {
     res.message = res.rounds.empty() ? "no round ran" : res.rounds.front().message;
+  } else if (!kept_note.empty()) {
+    res.message = kept_note;
   } else if (res.rounds.back().ok == false) {
     res.message = "joint refinement round " + std::to_string(res.rounds.back().round) + " failed (" + res.rounds.back().message +
                   "); the pose of round " + std::to_string(res.rounds.back().round - 1) + " is kept";

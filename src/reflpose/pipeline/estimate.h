@@ -29,6 +29,12 @@ struct EstimateOptions {
   MatchPipelineOptions matcher;    // normal feature model, reflection matcher (align by default)
   SolverOptions solver;            // two-step solver
   int rounds = 3;                  // joint refinement rounds (0 = the "no-joint" ablation)
+  // Which round's pose is the answer: "best-rm" (default since stop 36): the round whose pose,
+  // with its GBRs composed back to the input normals, scores best on round 0's RMs
+  // (RmAlignmentScore; the maps estimated from the given or the networks' normals, before any
+  // consolidation); or "last": the last round that solved, as in the paper. use_rm only
+  // (docs/estimate.md, "Which round to keep").
+  std::string keep_round = "best-rm";
   bool use_rm = true;              // false: the "no-rm" ablation (SolveNoRm, no RMs, no GBR)
   // When the two-step solver does not resolve eta (step 1 on noisy single-view normals
   // often gives a G21 with no plausible decomposition), "auto" retries with the w/o-RM
@@ -38,6 +44,11 @@ struct EstimateOptions {
   double consolidate_sigma_px = 6.0;  // spread of a matched pixel's normal correction [working px]
   bool normalize_intensity = true; // divide both images by one common scale (median object luminance)
   int threads = 2;                 // torch threads (single view and features)
+  // Normal maps in the input images' pixel frame and size (camera frame, unit inside the mask),
+  // e.g. ground truth under a GBR or an external estimator's: given, they stand in for the
+  // single-view networks' normals (both or neither; the networks do not run). Each is cropped
+  // like its image (matcher.work_size, matcher.margin) and its RM splatted from it.
+  Image normals1, normals2;
   // Differs from the matcher's defaults: no depth in step 1 (matcher.integrate_depth = false,
   // solver.step1.depth_threshold_px = 0), no dense step 1 (matcher.dense_step1 = false;
   // docs/estimate.md), the alignment refinement's pixel weight 1 and its full
@@ -57,6 +68,9 @@ struct EstimateRound {
   int pixel_matches = 0, reflection_matches = 0;
   int pixel_inliers = 0, reflection_inliers = 0;
   double change_deg = 0.0;         // rotation change from the previous round [deg]
+  // This round's pose (R21 and the GBRs composed back to the input normals) scored on round 0's
+  // RMs (RmAlignmentScore; -1: not solved, no RMs, or the maps share too few texels).
+  double round0_rm_score = -1.0;
   double mean_consolidation_deg = 0.0;  // (a): mean normal correction applied before the match [deg]
   std::string match_note;          // the matcher's note (e.g. the RM alignment's eta and score)
   std::string strategy;            // "two-step", "rotation-seeded" (after the two-step failed: why in seed_note) or "no-rm"
@@ -75,6 +89,7 @@ struct EstimateResult {
   SolverReport report;             // the final round's solver report (its GBRs are the round's)
   NoRmResult no_rm;                // the final round's result with use_rm false
   std::vector<EstimateRound> rounds;
+  int kept_round = -1;             // the round whose pose is the answer (keep_round; -1: none solved)
   SingleViewResult view1, view2;   // the single-view results (network normals, RM, depth)
   Image normals1, normals2;        // final working-size normals (undistorted, consolidated)
   RmGrid rm1, rm2;                 // final RMs (reflection layout)

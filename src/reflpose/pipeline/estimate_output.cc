@@ -84,15 +84,17 @@ json EstimateToJson(const EstimateResult& r, const EstimateOptions& o) {
       x["R21"] = Mat(rr.R21);
       x["euler_zxz_deg"] = {RadToDeg(re.phi), RadToDeg(re.eta), RadToDeg(re.theta)};
       x["change_deg"] = rr.change_deg;
+      if (rr.round0_rm_score > -1.0) x["round0_rm_score"] = rr.round0_rm_score;
       if (o.use_rm) {
         x["gbr1_round"] = GbrJson(rr.g1);
         x["gbr2_round"] = GbrJson(rr.g2);
       }
-      last_ok = &rr;
+      if (r.kept_round < 0 || rr.round <= r.kept_round) last_ok = &rr;  // the kept round's inliers
     }
     rounds.push_back(x);
   }
   j["rounds"] = rounds;
+  j["kept_round"] = r.kept_round;
   j["inliers"] = last_ok ? json{{"pixel_normal", last_ok->pixel_inliers}, {"reflection", last_ok->reflection_inliers}}
                          : json{{"pixel_normal", 0}, {"reflection", 0}};
   j["timing_s"] = {{"single_view", r.time_single_view_s}, {"match", r.time_match_s}, {"solve", r.time_solve_s},

@@ -1,6 +1,7 @@
 // The estimate pipeline's pieces: GBR composition, normal consolidation, two-view RMs.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "reflpose/core/gbr.h"
@@ -101,6 +102,53 @@ TEST(Estimate, BadOptionsAndInputsThrow) {
   o = EstimateOptions();
   EXPECT_THROW(EstimatePose(im, Image(32, 32, 1, 1.0f), im, mask, o), std::invalid_argument);
   EXPECT_THROW(EstimatePose(im, mask, im, Image(64, 64, 1), o), std::invalid_argument);
+}
+
+// Given normal maps stand in for the networks': each is cropped like its image, the rounds run
+// on it, and a missing, partial or wrongly sized pair of maps is refused with a reason.
+TEST(Estimate, GivenNormalsStandInForTheNetworks) {
+  const int W = 150, H = 140;
+  Image im(W, H, 3), mask(W, H, 1), n(W, H, 3);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const double a = (x + 0.5 - 70.0) / 45.0, b = (y + 0.5 - 66.0) / 45.0;
+      if (a * a + b * b > 0.95) continue;
+      // A sphere with two off-centre bumps (no symmetry): depth d(a, b), normal Norm(d_a, d_b, -1).
+      auto d = [](double u, double w) {
+        return -std::sqrt(std::max(0.0, 1 - u * u - w * w)) - 0.35 * std::exp(-((u - 0.35) * (u - 0.35) + (w + 0.25) * (w + 0.25)) / 0.04) -
+               0.25 * std::exp(-((u + 0.3) * (u + 0.3) + (w - 0.4) * (w - 0.4)) / 0.06);
+      };
+      const double e = 1e-4;
+      const Vec3 v = Vec3((d(a + e, b) - d(a - e, b)) / (2 * e), (d(a, b + e) - d(a, b - e)) / (2 * e), -1.0).normalized();
+      mask.at(x, y) = 1.0f;
+      for (int c = 0; c < 3; ++c) {
+        n.at(x, y, c) = static_cast<float>(v(c));
+        im.at(x, y, c) = static_cast<float>(0.2 + 0.6 * std::pow(std::max(0.0, -v(2) * 0.8 + v(0) * 0.6), 8.0));
+      }
+    }
+  EstimateOptions o;
+  o.matcher.normal_model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
+  o.single_view.model = "/nonexistent/sfs.pt";  // the networks must not run
+  o.threads = 1;
+  o.rounds = 1;
+  o.normals1 = o.normals2 = n;
+  const EstimateResult r = EstimatePose(im, mask, im, mask, o);
+  Crop c;
+  const ViewInput cropped = CropView(ViewInput{im, mask, n}, o.matcher.work_size, o.matcher.margin, &c);
+  ASSERT_EQ(r.view1.normals.width, cropped.normals.width);
+  EXPECT_EQ(r.view1.normals.data, cropped.normals.data);
+  EXPECT_EQ(r.view1.crop.side, c.side);
+  ASSERT_GE(r.rounds.size(), 1u);  // identical views (R21 = I) may not resolve eta: the rounds stop
+  EXPECT_GT(r.rounds[0].pixel_matches, 50);
+  EXPECT_EQ(r.view1.normals_full.width, W);
+  std::printf("[given normals] identical views: %d matches; %s\n", r.rounds[0].pixel_matches,
+              r.ok ? ("rotation " + std::to_string(RotationErrorDeg(r.R21, Mat3::Identity())) + " deg from I").c_str() : r.message.c_str());
+  EstimateOptions one = o;
+  one.normals2 = Image();
+  EXPECT_THROW(EstimatePose(im, mask, im, mask, one), std::invalid_argument);
+  EstimateOptions small = o;
+  small.normals2 = Image(W - 1, H, 3);
+  EXPECT_THROW(EstimatePose(im, mask, im, mask, small), std::invalid_argument);
 }
 
 }  // namespace

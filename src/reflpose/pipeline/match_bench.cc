@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <random>
 #include <stdexcept>
 
@@ -207,6 +208,25 @@ MatchAlignDiagnostics Diagnose(const MatchResult& r, const Mat3& R21, const Gbr&
 
 }  // namespace
 
+Mat3 ViewVariantRotation(const Mat3& R21, bool swap, bool mirror) {
+  const Mat3 F = Vec3(-1.0, 1.0, 1.0).asDiagonal();
+  const Mat3 m = mirror ? Mat3(F * R21 * F) : R21;
+  return swap ? Mat3(m.transpose()) : m;
+}
+
+void MirrorView(ViewInput* v) {
+  for (Image* im : {&v->image, &v->mask, &v->normals}) {
+    if (im->empty()) continue;
+    Image out(im->width, im->height, im->channels);
+    for (int y = 0; y < im->height; ++y)
+      for (int x = 0; x < im->width; ++x)
+        for (int c = 0; c < im->channels; ++c) out.at(im->width - 1 - x, y, c) = im->at(x, y, c);
+    *im = std::move(out);
+  }
+  for (int y = 0; y < v->normals.height; ++y)
+    for (int x = 0; x < v->normals.width; ++x) v->normals.at(x, y, 0) = -v->normals.at(x, y, 0);
+}
+
 // The material class of a pair: scene.json's material type (`reflpose dataset`: "conductor",
 // "dielectric", "lambert", "neural"), else gt.json's Principled BSDF (../shared/pairs: "conductor"
 // when metallic >= 0.5, else "dielectric"); "" when neither says.
@@ -246,7 +266,7 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     v2.mask = ReadMask((d / "mask2.png").string());
     v1.normals = ReadExr((d / "normal1.exr").string());
     v2.normals = ReadExr((d / "normal2.exr").string());
-    const bool has_dense = fs::exists(d / "corr12.exr");
+    const bool has_dense = fs::exists(d / "corr12.exr") && !o.swap_views && !o.mirror_views;
     const Image gt = has_dense ? ReadExr((d / "corr12.exr").string()) : Image();
     const Mat3 R21 = ReadR21(d / "gt.json");
     std::mt19937_64 rng(o.seed * 1000003ull + i);
@@ -257,7 +277,24 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     if (!as_read) DistortNormalImage(&v1.normals, v1.mask, g1, 0.0, o.noise_deg, rng);
     const Gbr g2 = o.distort ? RandomGbr(rng) : Gbr{};
     if (!as_read) DistortNormalImage(&v2.normals, v2.mask, g2, 0.0, o.noise_deg, rng);
+    // Test-time variants (MatchBenchOptions::swap_views, mirror_views), after the distortion.
+    const bool variant = o.swap_views || o.mirror_views;
+    if (o.mirror_views) {
+      for (ViewInput* v : {&v1, &v2}) MirrorView(v);
+    }
+    if (o.swap_views) std::swap(v1, v2);
     MatchPipelineOptions mo_pair = matcher;
+    if ((o.oracle_warp || o.diagnose) && variant) {
+      throw std::invalid_argument("match bench: the oracle warp and the diagnosis do not take view variants");
+    }
+    // A rotation of the variant back to the pair's own frame; the variant's truth and GBRs.
+    auto to_pair_frame = [&](const Mat3& Rv) { return ViewVariantRotation(Rv, o.swap_views, o.mirror_views); };
+    const Mat3 R21v = to_pair_frame(R21);  // the map is its own inverse
+    auto mirrored = [&](Gbr g) {
+      if (o.mirror_views) g.mu = -g.mu;
+      return g;
+    };
+    const Gbr g1v = mirrored(o.swap_views ? g2 : g1), g2v = mirrored(o.swap_views ? g1 : g2);
     if (o.oracle_warp) {
       mo_pair.warp2 = {GbrMatrix(g1) * R21 * GbrMatrix(g2).inverse()};
       mo_pair.warp2_with_identity = false;
@@ -281,6 +318,7 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
       const bool verified = r.step1.ok && r.step1.inliers.size() == r.corrs.pixel_normal.size();
       // Step 1 ran but found no model (its message says why): no verified match.
       if (verified || (!r.step1.ok && !r.step1.message.empty())) p.verified = p.verified_correct = 0;
+      std::vector<char> is_correct(r.corrs.pixel_normal.size(), 0);
       for (size_t k = 0; k < r.corrs.pixel_normal.size(); ++k) {
         const PixelNormalCorr& c = r.corrs.pixel_normal[k];
         const int x = std::clamp(static_cast<int>(c.uv1.x()), 0, gt.width - 1);
@@ -289,11 +327,38 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
         // pixel centres; 0.75 px bounds the sub-pixel offset of the match's centre.
         const bool ok = gt.at(x, y, 2) >= 0.5f &&
                         (c.uv2 - Vec2(gt.at(x, y, 0), gt.at(x, y, 1))).norm() <= o.correct_px + 0.75;
+        is_correct[k] = ok;
         if (ok) ++p.correct;
         if (verified && r.step1.inliers[k]) {
           ++p.verified;
           if (ok) ++p.verified_correct;
         }
+      }
+      // The top_k most distinctive matches, of all and of the verified ones (ties by row order).
+      if (r.px_ratio.size() == r.corrs.pixel_normal.size()) {
+        std::vector<size_t> order(r.px_ratio.size());
+        std::iota(order.begin(), order.end(), size_t{0});
+        std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return r.px_ratio[a] < r.px_ratio[b]; });
+        p.top_correct = 0;
+        if (verified || p.verified == 0) p.top_verified_correct = 0;
+        for (const size_t k : order) {
+          if (p.top < o.top_k) {
+            ++p.top;
+            p.top_correct += is_correct[k];
+          }
+          if (verified && r.step1.inliers[k] && p.top_verified < o.top_k) {
+            ++p.top_verified;
+            p.top_verified_correct += is_correct[k];
+          }
+        }
+      }
+      if (r.px_similarity.size() == r.corrs.pixel_normal.size()) {
+        std::vector<size_t> order(r.px_similarity.size());
+        std::iota(order.begin(), order.end(), size_t{0});
+        std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return r.px_similarity[a] > r.px_similarity[b]; });
+        p.top_similar = static_cast<int>(std::min<size_t>(order.size(), static_cast<size_t>(o.top_k)));
+        p.top_similar_correct = 0;
+        for (int k = 0; k < p.top_similar; ++k) p.top_similar_correct += is_correct[order[k]];
       }
       p.precision = p.matches ? static_cast<double>(p.correct) / p.matches : 0.0;
       if (r.dense_applied) {
@@ -311,8 +376,8 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
     // Reflection rows: the true reflected directions in view 2's frame must agree.
     for (const ReflectionCorr& c : r.corrs.reflection) {
       ++p.rm_matches;
-      const Vec3 l2_true = R21.transpose() * Reflect<double>(GbrUndistort(c.n1, g1));
-      const Vec3 l2 = Reflect<double>(GbrUndistort(c.n2, g2));
+      const Vec3 l2_true = R21v.transpose() * Reflect<double>(GbrUndistort(c.n1, g1v));
+      const Vec3 l2 = Reflect<double>(GbrUndistort(c.n2, g2v));
       if (RadToDeg(AngleBetween(l2_true, l2)) <= o.correct_rm_deg) ++p.rm_correct;
     }
     p.rm_precision = p.rm_matches ? static_cast<double>(p.rm_correct) / p.rm_matches : 0.0;
@@ -322,7 +387,7 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
       p.silhouette_mismatch = r.silhouette_mismatch;
       p.silhouette_candidate = r.silhouette_candidate;
       for (const MatchResult::SilhouetteAnswer& a : r.silhouette_answers)
-        p.silhouette_answers.push_back({a.refined ? RotationErrorDeg(a.R21, R21) : -1.0, a.objective, a.mismatch});
+        p.silhouette_answers.push_back({a.refined ? RotationErrorDeg(to_pair_frame(a.R21), R21) : -1.0, a.objective, a.mismatch});
       p.align_mix_weight = r.align.mix_weight;
       p.align_base_share = r.align.base_share;
     }
@@ -406,8 +471,9 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
       p.solver_message = s.message;
       p.time_solve_s = s.time_total_s;
       if (s.eta_resolved) {
-        p.rotation_error_deg = RotationErrorDeg(s.R21, R21);
-        p.R21 = s.R21;
+        const Mat3 est = to_pair_frame(s.R21);  // mirrored: F R F; swapped: R12 = R21^T
+        p.rotation_error_deg = RotationErrorDeg(est, R21);
+        p.R21 = est;
       }
     }
     out.push_back(p);

@@ -26,6 +26,14 @@ struct MatchBenchOptions {
   bool diagnose = false;         // fill MatchBenchPair::diag (align matcher: step 1 and the sweep against the truth)
   uint64_t seed = 1;             // distortion seed (per pair: derived)
   int max_pairs = 0;             // 0 = all
+  // Test-time variants of the same (distorted) inputs, for studies of how the answers of one
+  // pair vary: swap_views runs the pair as (view 2, view 1), mirror_views mirrors both views
+  // left to right (image, mask, normal x). The rotation is mapped back to the pair's own frame
+  // (R21 = R12^T; F R F with F = diag(-1, 1, 1)) before its error is taken; the pixel precision
+  // is not measured (corr12.exr holds view 1's pixels).
+  bool swap_views = false;
+  bool mirror_views = false;
+  int top_k = 200;               // precision of each pair's top_k most distinctive matches (MatchResult::px_ratio)
   // An oracle for the warped matching: view 2 warped by the true point map G1 R21 G2^-1 alone
   // (matcher.warp2 replaced per pair, no unwarped candidate). For diagnosis only.
   bool oracle_warp = false;
@@ -90,6 +98,11 @@ struct MatchBenchPair {
   int verified = -1;         // matches that are inliers of the matcher's final step-1 model (0 when
                              // step 1 failed; -1: step 1 not run, e.g. --rm-matcher none, or no ground truth)
   int verified_correct = -1; // of those, correct
+  // The pair's top_k most distinctive matches (smallest MatchResult::px_ratio; all of them when
+  // fewer): how many, and how many correct (-1: no ground truth); the same among the verified ones.
+  int top = 0, top_correct = -1;
+  int top_verified = 0, top_verified_correct = -1;
+  int top_similar = 0, top_similar_correct = -1;  // the same, ranked by similarity (largest first)
   int dense_rows = -1;       // dense step 1 (MatchResult::dense_rows): rows of its refined model (-1: not
                              // applied, or no ground truth)
   int dense_correct = -1;    // of those, within correct_px of the ground truth
@@ -117,6 +130,15 @@ struct MatchBenchPair {
   double time_solve_s = 0.0;
   MatchAlignDiagnostics diag;
 };
+
+// MatchBenchOptions::swap_views / mirror_views: the variant's rotation of a pair's R21 (R21 =
+// cam1_from_cam2: n1 = R21 n2): swapped R21^T, mirrored F R21 F (F = diag(-1, 1, 1)), both
+// F R21^T F. The map is its own inverse, so it also takes a variant's answer back.
+Mat3 ViewVariantRotation(const Mat3& R21, bool swap, bool mirror);
+
+// A view mirrored left to right: image, mask and normals (pixel x -> width - 1 - x, n_x negated).
+// The mirrored scene is a valid scene (shape and environment mirrored with it).
+void MirrorView(ViewInput* v);
 
 // The material class of a pair directory: scene.json's material type (`reflpose dataset`:
 // "conductor", "dielectric", "lambert", "neural"), else gt.json's Principled BSDF

@@ -348,8 +348,12 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     MatchResult a = MatchCropped(c1, crop1, rm1_in, c2, crop2, rm2_in, oa);
     if (a.first_step1_inliers.size() != a.corrs.pixel_normal.size() || a.first_step1_inliers.empty()) return a;
     Correspondences rest;
-    for (size_t k = 0; k < a.corrs.pixel_normal.size(); ++k)
-      if (!a.first_step1_inliers[k]) rest.pixel_normal.push_back(a.corrs.pixel_normal[k]);
+    const bool weighted = a.corrs.pixel_normal_weight.size() == a.corrs.pixel_normal.size();
+    for (size_t k = 0; k < a.corrs.pixel_normal.size(); ++k) {
+      if (a.first_step1_inliers[k]) continue;
+      rest.pixel_normal.push_back(a.corrs.pixel_normal[k]);
+      if (weighted) rest.pixel_normal_weight.push_back(a.corrs.pixel_normal_weight[k]);
+    }
     Step1Options so = o.align_solver.step1;
     so.threads = std::max(1, o.threads);
     auto t0 = std::chrono::steady_clock::now();
@@ -496,6 +500,9 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     out->corrs.pixel_normal.clear();
     out->px1.clear();
     out->px2.clear();
+    out->px_ratio.clear();
+    out->px_similarity.clear();
+    out->corrs.pixel_normal_weight.clear();
     for (const DenseMatch& d : m) {
       const Vec2 a(P1(d.i, 0), P1(d.i, 1)), b(P2s(d.j, 0), P2s(d.j, 1));
       PixelNormalCorr c;
@@ -512,6 +519,12 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
       out->corrs.pixel_normal.push_back(c);
       out->px1.push_back(a);
       out->px2.push_back(b);
+      out->px_ratio.push_back(d.similarity > 0.0f ? std::max(d.second, 0.0f) / d.similarity : 1.0f);
+      out->px_similarity.push_back(d.similarity);
+      if (o.distinct_weight_power > 0.0) {
+        const double f = o.normal_match.spread_fraction;
+        out->corrs.pixel_normal_weight.push_back(std::pow(std::max(0.0, (f - out->px_ratio.back()) / f), o.distinct_weight_power));
+      }
     }
   };
   auto rows_of = [&](const std::vector<DenseMatch>& m, MatchResult* out) { rows_of_p(m, P2, out); };
@@ -550,8 +563,11 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   };
   auto take_rows = [&](MatchResult&& rows, Step1Result&& s1) {
     r.corrs.pixel_normal = std::move(rows.corrs.pixel_normal);
+    r.corrs.pixel_normal_weight = std::move(rows.corrs.pixel_normal_weight);
     r.px1 = std::move(rows.px1);
     r.px2 = std::move(rows.px2);
+    r.px_ratio = std::move(rows.px_ratio);
+    r.px_similarity = std::move(rows.px_similarity);
     warp_step1 = std::move(s1);
   };
   if (!o.warp2.empty()) {  // fixed candidates: the most step-1 inliers win
@@ -674,8 +690,11 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
           break;
         }
         r.corrs.pixel_normal = std::move(g.corrs.pixel_normal);
+        r.corrs.pixel_normal_weight = std::move(g.corrs.pixel_normal_weight);
         r.px1 = std::move(g.px1);
         r.px2 = std::move(g.px2);
+        r.px_ratio = std::move(g.px_ratio);
+        r.px_similarity = std::move(g.px_similarity);
         r.step1 = std::move(s1);
         r.guided = true;
         r.guided_gate = gate_model;

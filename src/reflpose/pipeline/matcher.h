@@ -104,6 +104,10 @@ struct MatchPipelineOptions {
   // so that the similarity becomes (f1.f2 + w^2 cos(pi/2 (c0_1 - c0_2))) / (1 + w^2): pixels
   // whose local shape (elliptic, parabolic, hyperbolic) differs lose similarity. 0 = off.
   double normal_shape_weight = 0.0;
+  // > 0: every pixel row gets the weight ((f - r) / f)^p in step 1 and the solver
+  // (Correspondences::pixel_normal_weight), r its MatchResult::px_ratio and f the spread fraction
+  // of normal_match: a distinctive match counts more in step 1's consensus. 0 = off (all 1).
+  double distinct_weight_power = 0.0;
   // A second step-1 candidate (opt-in; align matcher): step 1 again on the normal-map rows
   // outside the first model's hard inliers (sequential RANSAC); the dense step and the RM
   // alignment run from each model, and the answer whose refinement objective is larger is kept.
@@ -159,6 +163,11 @@ struct MatchResult {
   Image crop_mask1, crop_mask2;
   RmGrid rm1, rm2;                        // estimated RMs (reflection layout)
   std::vector<Vec2> px1, px2;             // matched pixels in crop coordinates (per row)
+  // Per pixel row: how distinctive its match is, the best similarity outside the spread radius
+  // over the match's own (DenseMatch::second / similarity; lower = more distinctive, < the
+  // spread fraction for every kept row; <= 0 when no view-2 pixel lies outside the radius).
+  std::vector<float> px_ratio;
+  std::vector<float> px_similarity;       // per pixel row: its cosine similarity (DenseMatch::similarity)
   std::vector<Vec2> rm_px1, rm_px2;       // matched RM texels (x = column + 0.5, y = row + 0.5; per reflection row)
   std::string note;                       // e.g. why there are no reflection rows
   int unguided_rows = 0;                  // normal-map rows before guided re-matching

@@ -4,12 +4,14 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include "reflpose/core/rotation.h"
 #include "reflpose/io/image_io.h"
+#include "reflpose/pipeline/estimate.h"
 #include "reflpose/pipeline/match_bench.h"
 #include "reflpose/nn/feature_net.h"
 #include "reflpose/shape/silhouette.h"
@@ -248,9 +250,64 @@ TEST(MatchBench, StepOneInliersAreASubsetOfTheMatchesAndCountedAgainstTheTruth) 
   EXPECT_LE(p.verified_correct, p.correct);
   EXPECT_LT(p.verified_correct, p.verified);  // counted against the truth, not copied
   EXPECT_GE(static_cast<double>(p.verified_correct) / p.verified, p.precision - 0.05);
+  // The top_k most distinctive matches are a subset too, counted the same way.
+  EXPECT_EQ(p.top, std::min(p.matches, o.top_k));
+  EXPECT_GE(p.top_correct, 0);
+  EXPECT_LE(p.top_correct, std::min(p.top, p.correct));
+  EXPECT_EQ(p.top_verified, std::min(p.verified, o.top_k));
+  EXPECT_LE(p.top_verified_correct, std::min(p.top_verified, p.verified_correct));
+  MatchBenchOptions few = o;
+  few.top_k = 10;
+  const MatchBenchPair q = RunMatchBench(dir.string(), few)[0];
+  EXPECT_EQ(q.top, 10);
+  EXPECT_EQ(q.top_verified, 10);
+  EXPECT_EQ(q.correct, p.correct);  // top_k changes nothing else
+  EXPECT_EQ(q.top_similar, 10);
+  EXPECT_LE(q.top_similar_correct, 10);
+  EXPECT_EQ(p.top_similar, p.top);
+  EXPECT_LE(p.top_similar_correct, p.correct);
   // Without the align matcher step 1 does not run: no verified count.
   o.matcher.rm_matcher = "none";
   EXPECT_EQ(RunMatchBench(dir.string(), o)[0].verified, -1);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(MatchBench, ViewVariantsMapTheRotationAndMirrorTheViews) {
+  // n1 = R21 n2 for every surface normal; mirrored (n -> F n) it holds with F R21 F, swapped
+  // (n2 = R12 n1) with R21^T; the map is its own inverse and gives a rotation.
+  const Mat3 R21 = EulerZXZToRotation<double>(0.4, 0.7, -0.3);
+  const Mat3 F = Vec3(-1.0, 1.0, 1.0).asDiagonal();
+  const Vec3 n2 = Vec3(0.3, -0.2, -0.9).normalized(), n1 = R21 * n2;
+  EXPECT_LT((ViewVariantRotation(R21, false, true) * (F * n2) - F * n1).norm(), 1e-12);
+  EXPECT_LT((ViewVariantRotation(R21, true, false) * n1 - n2).norm(), 1e-12);
+  EXPECT_LT((ViewVariantRotation(R21, true, true) * (F * n1) - F * n2).norm(), 1e-12);
+  for (const bool swap : {false, true})
+    for (const bool mirror : {false, true}) {
+      const Mat3 v = ViewVariantRotation(R21, swap, mirror);
+      EXPECT_NEAR(v.determinant(), 1.0, 1e-12);
+      EXPECT_LT((ViewVariantRotation(v, swap, mirror) - R21).norm(), 1e-12);
+    }
+  // A mirrored view: pixel x -> width - 1 - x in every map, n_x negated.
+  ViewInput v = Blob(40, 30, 15, 14, 10), m = v;
+  MirrorView(&m);
+  for (int y = 0; y < 30; ++y)
+    for (int x = 0; x < 40; ++x) {
+      EXPECT_EQ(m.mask.at(39 - x, y), v.mask.at(x, y));
+      EXPECT_EQ(m.image.at(39 - x, y, 1), v.image.at(x, y, 1));
+      EXPECT_EQ(m.normals.at(39 - x, y, 0), -v.normals.at(x, y, 0));
+      EXPECT_EQ(m.normals.at(39 - x, y, 2), v.normals.at(x, y, 2));
+    }
+  // In the bench: a variant still matches and solves, and its pixel precision is not measured.
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("reflpose_match_bench_variant_test_" + std::to_string(::getpid()));
+  WriteShiftedPair(dir / "000000", 6, -3);
+  MatchBenchOptions o = PlainBenchOptions();
+  o.swap_views = o.mirror_views = true;
+  const MatchBenchPair p = RunMatchBench(dir.string(), o)[0];
+  EXPECT_GT(p.matches, 50);
+  EXPECT_EQ(p.correct, -1);
+  o.diagnose = true;
+  EXPECT_THROW(RunMatchBench(dir.string(), o), std::invalid_argument);
   std::filesystem::remove_all(dir);
 }
 
@@ -404,6 +461,56 @@ TEST(MatcherRendered, SilhouetteWidthsOfARenderedPairAndTheRetry) {
   }
   EXPECT_TRUE(passed.silhouette_answers.empty());
   EXPECT_GE(retried.time_match_s, plain.time_match_s);  // the retries' times are counted
+}
+
+TEST(MatcherRendered, EstimateKeepsTheRoundThatScoresBestOnRoundZerosRms) {
+  // The rendered torus pair with its own normals given to estimate: every solved round reports
+  // its pose's score on round 0's RMs; "best-rm" answers with the round of the largest score,
+  // "last" with the last round that solved.
+  const PairRender pr = RenderPair(SceneFromSpec(TorusPairSpec(), SpecContext{}));
+  Image m1(pr.view1.coverage.width, pr.view1.coverage.height, 1), m2 = m1;
+  for (int y = 0; y < m1.height; ++y)
+    for (int x = 0; x < m1.width; ++x) {
+      m1.at(x, y) = pr.view1.coverage.at(x, y) > 0.5f && std::abs(pr.view1.normal.at(x, y, 2)) > 1e-3f ? 1.0f : 0.0f;
+      m2.at(x, y) = pr.view2.coverage.at(x, y) > 0.5f && std::abs(pr.view2.normal.at(x, y, 2)) > 1e-3f ? 1.0f : 0.0f;
+    }
+  auto masked = [](Image n, const Image& m) {
+    for (int y = 0; y < m.height; ++y)
+      for (int x = 0; x < m.width; ++x)
+        if (!(m.at(x, y) > 0.5f)) for (int c = 0; c < 3; ++c) n.at(x, y, c) = 0.0f;
+    return n;
+  };
+  EstimateOptions o;
+  o.matcher = MatchPipelineOptions();
+  o.matcher.normal_model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
+  o.solver = SolverOptions();
+  o.threads = 1;
+  o.rounds = 2;
+  o.normals1 = masked(pr.view1.normal, m1);
+  o.normals2 = masked(pr.view2.normal, m2);
+  EXPECT_EQ(o.keep_round, "best-rm");  // the default
+  o.keep_round = "last";
+  const EstimateResult last = EstimatePose(pr.view1.radiance, m1, pr.view2.radiance, m2, o);
+  ASSERT_TRUE(last.ok) << last.message;
+  int last_ok = -1, best = -1;
+  double best_score = -2.0;
+  for (const EstimateRound& rr : last.rounds) {
+    if (!rr.ok) continue;
+    last_ok = rr.round;
+    EXPECT_GT(rr.round0_rm_score, -1.0);
+    if (rr.round0_rm_score > best_score) best_score = rr.round0_rm_score, best = rr.round;
+  }
+  EXPECT_EQ(last.kept_round, last_ok);
+  o.keep_round = "best-rm";
+  const EstimateResult kept = EstimatePose(pr.view1.radiance, m1, pr.view2.radiance, m2, o);
+  ASSERT_TRUE(kept.ok) << kept.message;
+  EXPECT_EQ(kept.kept_round, best);
+  EXPECT_LT(RotationErrorDeg(kept.R21, last.rounds[best].R21), 1e-9);
+  std::printf("[keep round] rounds' errors:");
+  for (const EstimateRound& rr : last.rounds) std::printf(" %.2f (score %.4f)", rr.ok ? RotationErrorDeg(rr.R21, pr.R21) : -1.0, rr.round0_rm_score);
+  std::printf("; kept round %d\n", kept.kept_round);
+  o.keep_round = "first";
+  EXPECT_THROW(EstimatePose(pr.view1.radiance, m1, pr.view2.radiance, m2, o), std::invalid_argument);
 }
 #endif  // REFLPOSE_HAVE_RENDER
 
@@ -587,6 +694,34 @@ TEST_F(Matcher, ShapeChannelSimilarityKeepsTheTrueShift) {
   ASSERT_GT(n, 20);
   EXPECT_LT(e / n, 1.0);
   std::printf("[shape channel] inliers %d, mean |uv2 - uv1 - shift| %.3f px\n", n, e / n);
+}
+
+TEST_F(Matcher, DistinctiveMatchesWeighMoreWhenAsked) {
+  // Every row carries its ratio second / best (below the spread fraction: the filter kept it);
+  // with distinct_weight_power the rows get ((f - ratio) / f)^p as weights, else none.
+  ShiftedBlobs b;
+  const MatchResult plain = MatchViews(b.v1, b.v2, b.o);
+  ASSERT_GT(plain.corrs.pixel_normal.size(), 20u);
+  ASSERT_EQ(plain.px_ratio.size(), plain.corrs.pixel_normal.size());
+  ASSERT_EQ(plain.px_similarity.size(), plain.corrs.pixel_normal.size());
+  EXPECT_TRUE(plain.corrs.pixel_normal_weight.empty());
+  const double f = b.o.normal_match.spread_fraction;
+  float lo = 1.0f, hi = 0.0f;
+  for (const float q : plain.px_ratio) {
+    EXPECT_GE(q, 0.0f);
+    EXPECT_LT(q, f + 1e-6);
+    lo = std::min(lo, q);
+    hi = std::max(hi, q);
+  }
+  EXPECT_LT(lo + 0.05f, hi);  // the ratios differ between rows: they rank them
+  b.o.distinct_weight_power = 2.0;
+  const MatchResult w = MatchViews(b.v1, b.v2, b.o);
+  ASSERT_EQ(w.corrs.pixel_normal.size(), plain.corrs.pixel_normal.size());  // the same rows
+  ASSERT_EQ(w.corrs.pixel_normal_weight.size(), w.corrs.pixel_normal.size());
+  for (size_t i = 0; i < w.px_ratio.size(); ++i) {
+    EXPECT_NEAR(w.corrs.pixel_normal_weight[i], std::pow((f - w.px_ratio[i]) / f, 2.0), 1e-6);
+  }
+  EXPECT_TRUE(w.step1.ok);
 }
 
 TEST_F(Matcher, WarpedAndUnwarpedAnswersAreComparedWhenAsked) {

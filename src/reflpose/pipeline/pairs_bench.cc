@@ -6,12 +6,14 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <random>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
 
 #include "reflpose/core/rotation.h"
 #include "reflpose/io/image_io.h"
+#include "reflpose/pipeline/distortion.h"
 #include "reflpose/pipeline/estimate_output.h"
 #include "reflpose/pipeline/training_data.h"
 
@@ -63,11 +65,30 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
   const std::vector<std::string> pairs = ListPairDirectories(dir, "view1.exr", "gt.json", o.max_pairs);
   std::vector<PairsBenchRow> rows;
   const int total = static_cast<int>(pairs.size() * o.methods.size());
-  for (const std::string& p : pairs) {
+  EstimateOptions base = o.estimate;
+  if (o.gt_normals) {  // the library defaults of matching and solving (those of `bench match`)
+    MatchPipelineOptions m;
+    m.normal_model = base.matcher.normal_model;
+    m.rmap_model = base.matcher.rmap_model;
+    base.matcher = m;
+    base.solver = SolverOptions();
+  }
+  for (size_t pi = 0; pi < pairs.size(); ++pi) {
+    const std::string& p = pairs[pi];
     const std::string name = std::filesystem::path(p).filename().string();
     const Mat3 gt = ReadGtR21(p);
     const Image im1 = ReadImageLinear(p + "/view1.exr"), m1 = ReadMask(p + "/mask1.png");
     const Image im2 = ReadImageLinear(p + "/view2.exr"), m2 = ReadMask(p + "/mask2.png");
+    EstimateOptions pair_options = base;
+    if (o.gt_normals) {  // drawn as RunMatchBench draws them (seed, pair index, order)
+      std::mt19937_64 rng(o.seed * 1000003ull + pi);
+      pair_options.normals1 = ReadExr(p + "/normal1.exr");
+      pair_options.normals2 = ReadExr(p + "/normal2.exr");
+      const Gbr g1 = RandomGbr(rng);
+      DistortNormalImage(&pair_options.normals1, m1, g1, 0.0, o.noise_deg, rng);
+      const Gbr g2 = RandomGbr(rng);
+      DistortNormalImage(&pair_options.normals2, m2, g2, 0.0, o.noise_deg, rng);
+    }
     for (const std::string& method : o.methods) {
       PairsBenchRow row;
       row.pair = name;
@@ -79,7 +100,7 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           row.error_deg = RotationErrorDeg(Mat3::Identity(), gt);
           row.time_s = Since(t0);
         } else if (method == "rm-search") {  // the rotation from the two RMs alone (opt-in)
-          const RmRotationSearchResult r = RmRotationFromImages(im1, m1, im2, m2, o.estimate);
+          const RmRotationSearchResult r = RmRotationFromImages(im1, m1, im2, m2, pair_options);
           row.ok = r.ok;
           row.message = r.message;
           if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
@@ -97,7 +118,7 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
           row.time_s = Since(t0);
         } else {
-          EstimateOptions e = o.estimate;
+          EstimateOptions e = pair_options;
           if (method == "no-rm") e.use_rm = false;
           if (method == "no-joint") e.rounds = 0;
           if (method == "no-aug") e.matcher.normal_model = o.no_aug_normal_model;
@@ -107,8 +128,10 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           row.message = r.ok ? "" : r.message;
           if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
           row.silhouette_mismatch = r.silhouette_mismatch;
+          row.kept_round = r.kept_round;
           for (const EstimateRound& rr : r.rounds) {
             row.round_errors_deg.push_back(rr.ok ? RotationErrorDeg(rr.R21, gt) : -1.0);
+            row.round0_rm_scores.push_back(rr.round0_rm_score);
             if (rr.ok) {
               row.matches = rr.pixel_matches;
               row.inliers = rr.pixel_inliers;

@@ -24,6 +24,15 @@ struct PairsBenchOptions {
   BaselineOptions baseline;           // sift, ortho-sfm, colmap
   int max_pairs = 0;                  // 0 = all
   std::string outputs_dir;            // non-empty: `reflpose estimate` outputs per pair and method
+  // true: the estimate methods take each pair's ground-truth normals (normal1/2.exr) under a
+  // random GBR per view and noise_deg of noise, drawn as `bench match` draws them (same seed,
+  // same pairs: the same distorted maps), in place of the single-view networks' normals, with the
+  // matcher's and solver's library defaults (MatchPipelineOptions, SolverOptions; model paths
+  // kept) instead of estimate's (tuned for network normals). The joint refinement's own gain
+  // on good normals.
+  bool gt_normals = false;
+  double noise_deg = 3.0;
+  uint64_t seed = 1;
   std::string Check() const;
 };
 
@@ -36,6 +45,8 @@ struct PairsBenchRow {
   int matches = 0, inliers = 0;       // pixel(+3D) matches and inliers of the final solve
   int reflection_matches = 0, reflection_inliers = 0;
   std::vector<double> round_errors_deg;  // estimate methods: error after each round (-1: round failed)
+  std::vector<double> round0_rm_scores;  // estimate methods: each round's EstimateRound::round0_rm_score
+  int kept_round = -1;                   // estimate methods: EstimateResult::kept_round
   double silhouette_mismatch = -1.0;     // estimate methods: the final pose's silhouette check (-1: not run)
 };
 
