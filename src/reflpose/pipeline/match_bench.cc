@@ -230,6 +230,39 @@ void MirrorView(ViewInput* v) {
 // The material class of a pair: scene.json's material type (`reflpose dataset`: "conductor",
 // "dielectric", "lambert", "neural"), else gt.json's Principled BSDF (../shared/pairs: "conductor"
 // when metallic >= 0.5, else "dielectric"); "" when neither says.
+// Whether a match lands within correct_px of the truth. A pixel not visible in view 2 is wrong by
+// definition. corr12 holds the projection of view-1 pixel centres; 0.75 px bounds the sub-pixel
+// offset of the match's centre.
+bool MatchIsRight(const PixelNormalCorr& c, const Image& corr12, double correct_px) {
+  const int x = std::clamp(static_cast<int>(c.uv1.x()), 0, corr12.width - 1);
+  const int y = std::clamp(static_cast<int>(c.uv1.y()), 0, corr12.height - 1);
+  return corr12.at(x, y, 2) >= 0.5f &&
+         (c.uv2 - Vec2(corr12.at(x, y, 0), corr12.at(x, y, 1))).norm() <= correct_px + 0.75;
+}
+
+// Row indices ordered by key, smallest or largest first; ties keep the row order.
+std::vector<size_t> RankedRows(const std::vector<float>& key, bool smallest_first) {
+  std::vector<size_t> order(key.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    return smallest_first ? key[a] < key[b] : key[a] > key[b];
+  });
+  return order;
+}
+
+// The first k rows of `order` among those `keep` marks (all rows when keep is null): how many they
+// are, and how many of them are correct.
+void CountTopK(const std::vector<size_t>& order, int k, const std::vector<char>& is_correct,
+               const std::vector<char>* keep, int* count, int* correct) {
+  *count = *correct = 0;
+  for (const size_t row : order) {
+    if (*count >= k) break;
+    if (keep && !(*keep)[row]) continue;
+    ++*count;
+    *correct += is_correct[row];
+  }
+}
+
 std::string ReadPairMaterial(const std::filesystem::path& dir) {
   auto read = [](const std::filesystem::path& p) {
     std::ifstream in(p);
@@ -318,15 +351,10 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
       const bool verified = r.step1.ok && r.step1.inliers.size() == r.corrs.pixel_normal.size();
       // Step 1 ran but found no model (its message says why): no verified match.
       if (verified || (!r.step1.ok && !r.step1.message.empty())) p.verified = p.verified_correct = 0;
+      const auto is_right = [&](const PixelNormalCorr& c) { return MatchIsRight(c, gt, o.correct_px); };
       std::vector<char> is_correct(r.corrs.pixel_normal.size(), 0);
       for (size_t k = 0; k < r.corrs.pixel_normal.size(); ++k) {
-        const PixelNormalCorr& c = r.corrs.pixel_normal[k];
-        const int x = std::clamp(static_cast<int>(c.uv1.x()), 0, gt.width - 1);
-        const int y = std::clamp(static_cast<int>(c.uv1.y()), 0, gt.height - 1);
-        // Not visible in view 2: wrong by definition. corr12 holds the projection of view-1
-        // pixel centres; 0.75 px bounds the sub-pixel offset of the match's centre.
-        const bool ok = gt.at(x, y, 2) >= 0.5f &&
-                        (c.uv2 - Vec2(gt.at(x, y, 0), gt.at(x, y, 1))).norm() <= o.correct_px + 0.75;
+        const bool ok = is_right(r.corrs.pixel_normal[k]);
         is_correct[k] = ok;
         if (ok) ++p.correct;
         if (verified && r.step1.inliers[k]) {
@@ -334,43 +362,22 @@ std::vector<MatchBenchPair> RunMatchBench(const std::string& dir, const MatchBen
           if (ok) ++p.verified_correct;
         }
       }
-      // The top_k most distinctive matches, of all and of the verified ones (ties by row order).
+      // The top_k most distinctive matches, of all and of the verified ones, and the top_k most similar.
       if (r.px_ratio.size() == r.corrs.pixel_normal.size()) {
-        std::vector<size_t> order(r.px_ratio.size());
-        std::iota(order.begin(), order.end(), size_t{0});
-        std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return r.px_ratio[a] < r.px_ratio[b]; });
-        p.top_correct = 0;
-        if (verified || p.verified == 0) p.top_verified_correct = 0;
-        for (const size_t k : order) {
-          if (p.top < o.top_k) {
-            ++p.top;
-            p.top_correct += is_correct[k];
-          }
-          if (verified && r.step1.inliers[k] && p.top_verified < o.top_k) {
-            ++p.top_verified;
-            p.top_verified_correct += is_correct[k];
-          }
-        }
+        const std::vector<size_t> order = RankedRows(r.px_ratio, /*smallest_first=*/true);
+        CountTopK(order, o.top_k, is_correct, nullptr, &p.top, &p.top_correct);
+        if (verified) CountTopK(order, o.top_k, is_correct, &r.step1.inliers, &p.top_verified, &p.top_verified_correct);
+        else if (p.verified == 0) p.top_verified_correct = 0;
       }
       if (r.px_similarity.size() == r.corrs.pixel_normal.size()) {
-        std::vector<size_t> order(r.px_similarity.size());
-        std::iota(order.begin(), order.end(), size_t{0});
-        std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return r.px_similarity[a] > r.px_similarity[b]; });
-        p.top_similar = static_cast<int>(std::min<size_t>(order.size(), static_cast<size_t>(o.top_k)));
-        p.top_similar_correct = 0;
-        for (int k = 0; k < p.top_similar; ++k) p.top_similar_correct += is_correct[order[k]];
+        CountTopK(RankedRows(r.px_similarity, /*smallest_first=*/false), o.top_k, is_correct, nullptr, &p.top_similar,
+                  &p.top_similar_correct);
       }
       p.precision = p.matches ? static_cast<double>(p.correct) / p.matches : 0.0;
       if (r.dense_applied) {
         p.dense_rows = static_cast<int>(r.dense_rows.size());
         p.dense_correct = 0;
-        for (const PixelNormalCorr& c : r.dense_rows) {
-          const int x = std::clamp(static_cast<int>(c.uv1.x()), 0, gt.width - 1);
-          const int y = std::clamp(static_cast<int>(c.uv1.y()), 0, gt.height - 1);
-          if (gt.at(x, y, 2) >= 0.5f && (c.uv2 - Vec2(gt.at(x, y, 0), gt.at(x, y, 1))).norm() <= o.correct_px + 0.75) {
-            ++p.dense_correct;
-          }
-        }
+        for (const PixelNormalCorr& c : r.dense_rows) p.dense_correct += is_right(c);
       }
     }
     // Reflection rows: the true reflected directions in view 2's frame must agree.
