@@ -708,6 +708,12 @@ struct BenchPairsArgs {
   bool gt_normals = false;
   double gt_noise = PairsBenchOptions{}.noise_deg;
   uint64_t gt_seed = PairsBenchOptions{}.seed;
+  bool rm_search_no_silhouette = false;
+  double rm_search_silhouette_weight = RmRotationSearchOptions{}.silhouette_weight;
+  double rm_search_phi_step = RmRotationSearchOptions{}.curve_phi_step_deg;
+  double rm_search_max_angle = RmRotationSearchOptions{}.max_angle_deg;
+  int rm_search_keep = RmRotationSearchOptions{}.keep;
+  double rm_search_eta_step = RmRotationSearchOptions{}.eta_step_deg;
 };
 
 void RunBenchPairs(const BenchPairsArgs& a) {
@@ -724,6 +730,12 @@ void RunBenchPairs(const BenchPairsArgs& a) {
   o.gt_normals = a.gt_normals;
   o.noise_deg = a.gt_noise;
   o.seed = a.gt_seed;
+  o.rm_search_silhouette = !a.rm_search_no_silhouette;
+  o.rm_search.silhouette_weight = a.rm_search_silhouette_weight;
+  o.rm_search.curve_phi_step_deg = a.rm_search_phi_step;
+  o.rm_search.max_angle_deg = a.rm_search_max_angle;
+  o.rm_search.keep = a.rm_search_keep;
+  o.rm_search.eta_step_deg = a.rm_search_eta_step;
   const std::string bad = o.Check();
   if (!bad.empty()) throw CommandError("invalid option: " + bad);
   if (!a.outputs_dir.empty()) PrepareOutputDir(a.outputs_dir, a.force);
@@ -751,7 +763,7 @@ void RunBenchPairs(const BenchPairsArgs& a) {
     j["rows"].push_back({{"pair", r.pair}, {"method", r.method}, {"ok", r.ok}, {"error_deg", r.ok ? nlohmann::json(r.error_deg) : nlohmann::json()},
                          {"message", r.message}, {"time_s", r.time_s}, {"matches", r.matches}, {"inliers", r.inliers},
                          {"reflection_matches", r.reflection_matches}, {"reflection_inliers", r.reflection_inliers},
-                         {"round_errors_deg", r.round_errors_deg}, {"round0_rm_scores", r.round0_rm_scores}, {"kept_round", r.kept_round},
+                         {"round_errors_deg", r.round_errors_deg}, {"round0_rm_scores", r.round0_rm_scores}, {"kept_round", r.kept_round}, {"rm_search_kept", r.rm_search_kept}, {"rm_search_error_deg", r.rm_search_error_deg},
                          {"silhouette_mismatch", r.silhouette_mismatch >= 0.0 ? nlohmann::json(r.silhouette_mismatch) : nlohmann::json(nullptr)}});
   }
   for (const PairsBenchSummary& s : sum) {
@@ -909,6 +921,12 @@ void RegisterBenchCommand(CLI::App& app) {
   ps->add_flag("--gt-normals", bp->gt_normals, "the estimate methods take each pair's ground-truth normals (normal1/2.exr) under a random GBR per view plus noise, drawn as `bench match` draws them, instead of the networks', with the matcher's and solver's library defaults");
   ps->add_option("--gt-noise", bp->gt_noise, "--gt-normals: noise on the distorted normals [deg]")->check(CLI::NonNegativeNumber)->capture_default_str();
   ps->add_option("--gt-seed", bp->gt_seed, "--gt-normals: seed of the GBR and noise draws (that of `bench match --seed`)")->capture_default_str();
+  ps->add_flag("--rm-search-no-silhouette", bp->rm_search_no_silhouette, "rm-search: search every (phi, theta), not only the silhouettes' width curve W1(phi) = W2(theta) of the input masks");
+  ps->add_option("--rm-search-silhouette-weight", bp->rm_search_silhouette_weight, "rm-search: weight of the width term in the refinement")->check(CLI::NonNegativeNumber)->capture_default_str();
+  ps->add_option("--rm-search-phi-step", bp->rm_search_phi_step, "rm-search: phi step of the width curve's grid [deg]")->check(CLI::Range(0.1, 90.0))->capture_default_str();
+  ps->add_option("--rm-search-max-angle", bp->rm_search_max_angle, "rm-search: only rotations of at most this angle [deg] (a prior; 180 = none)")->check(CLI::Range(1.0, 180.0))->capture_default_str();
+  ps->add_option("--rm-search-keep", bp->rm_search_keep, "rm-search: grid maxima refined by Nelder-Mead")->check(CLI::PositiveNumber)->capture_default_str();
+  ps->add_option("--rm-search-eta-step", bp->rm_search_eta_step, "rm-search: eta grid step [deg]")->check(CLI::Range(0.5, 90.0))->capture_default_str();
   ps->add_option("--model-normal-noaug", bp->model_normal_noaug, "extractor trained without GBR augmentation (no-aug)")->capture_default_str();
   ps->add_option("--out", bp->out, "output directory: pairs.json (per-pair rows, summary) and table.txt");
   ps->add_option("--outputs-dir", bp->outputs_dir, "write every estimate's outputs (pose.json, matches.png, cameras.png, ...) here");

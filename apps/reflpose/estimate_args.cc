@@ -50,6 +50,8 @@ void ApplyMatcherCliArgs(const MatcherCliArgs& a, MatchPipelineOptions* o) {
 void AddEstimateCliOptions(CLI::App* sub, EstimateCliArgs* a) {
   sub->add_option("--rounds", a->rounds, "joint refinement rounds (0 = none)")->check(kNonNegative)->capture_default_str();
   sub->add_option("--keep-round", a->keep_round, "the answer: the round whose pose scores best on round 0's RMs (best-rm), or the last round that solved (last, the paper's)")->check(CLI::IsMember({"last", "best-rm"}))->capture_default_str();
+  sub->add_flag("--rm-search-candidate", a->rm_search_candidate, "opt-in: the rotation from round 0's RMs alone, on the silhouettes' width curve, competes with the rounds (best-rm)");
+  sub->add_option("--rm-search-candidate-max-angle", a->rm_search_max_angle, "--rm-search-candidate: only rotations of at most this angle [deg] (a prior; 180 = none)")->check(CLI::Range(1.0, 180.0))->capture_default_str();
   sub->add_option("--model-sfs", a->model_sfs, "single-view model")->capture_default_str();
   sub->add_option("--model-normal", a->model_normal, "normal-map feature extractor")->capture_default_str();
   sub->add_option("--threads", a->threads, "torch threads")->check(CLI::Range(1, 256))->capture_default_str();
@@ -74,6 +76,8 @@ EstimateOptions MakeEstimateOptions(const EstimateCliArgs& a) {
   }
   o.rounds = a.rounds;
   o.keep_round = a.keep_round;
+  o.rm_search_candidate = a.rm_search_candidate;
+  o.rm_search.max_angle_deg = a.rm_search_max_angle;
   o.threads = a.threads;
   o.solver.step1.ransac.seed = a.seed;
   o.solver.step1.normal_threshold_deg = a.normal_threshold;

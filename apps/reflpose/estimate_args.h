@@ -35,6 +35,8 @@ struct EstimateCliArgs {
   std::string model_normal;  // default: models/feature_normal_gbr/model.pt
   int rounds = 3, threads = 2;
   std::string keep_round = "best-rm";
+  bool rm_search_candidate = false;
+  double rm_search_max_angle = RmRotationSearchOptions{}.max_angle_deg;
   double normal_threshold = 20.0, reflection_threshold = 10.0;
   uint64_t seed = 1;
   bool step1_depth = false;

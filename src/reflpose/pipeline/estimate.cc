@@ -107,6 +107,11 @@ std::string EstimateOptions::Check() const {
   if (keep_round != "last" && keep_round != "best-rm") return "keep_round must be last or best-rm";
   if (single_view.work_size != matcher.work_size) return "single-view and matcher working sizes differ";
   if (normals1.empty() != normals2.empty()) return "give both views' normal maps or neither";
+  if (rm_search_candidate && (keep_round != "best-rm" || !use_rm)) return "the RM search candidate needs keep_round best-rm and the RMs";
+  if (rm_search_candidate) {
+    const std::string bad = rm_search.Check();
+    if (!bad.empty()) return "rm_search: " + bad;
+  }
   std::string s = single_view.Check();
   if (!s.empty()) return s;
   return solver.Check();
@@ -284,6 +289,8 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     Mat3 R21 = Mat3::Identity();
   } kept;
   const bool best_rm = o.keep_round == "best-rm" && o.use_rm;
+  const ViewInput input1 = c1, input2 = c2;  // round 0's normals (the RM search's answer keeps them)
+  MatchResult round0_match;
   for (int round = 0; round <= o.rounds; ++round) {
     EstimateRound rr;
     rr.round = round;
@@ -328,6 +335,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     if (round == 0 && o.use_rm) {
       round0_rm1 = m.rm1;
       round0_rm2 = m.rm2;
+      if (o.rm_search_candidate) round0_match = m;
     }
     rr.pixel_matches = static_cast<int>(m.corrs.pixel_normal.size());
     rr.reflection_matches = static_cast<int>(m.corrs.reflection.size());
@@ -431,7 +439,46 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     }
   }
   std::string kept_note;
-  if (best_rm && kept.round >= 0 && kept.round != res.kept_round) {
+  if (o.rm_search_candidate && best_rm && !round0_rm1.empty()) {  // the RM search competes with the rounds
+    say("RM search: the rotation from round 0's RMs alone");
+    const auto t_search = std::chrono::steady_clock::now();
+    RmRotationSearchOptions search = o.rm_search;
+    if (!res.view1.crop.clipped && !res.view2.crop.clipped) {
+      search.widths1 = MaskWidths(mask1);
+      search.widths2 = MaskWidths(mask2);
+    }
+    const RmRotationSearchResult sr = SearchRmRotation(round0_rm1, round0_rm2, mo.rm_align, search);
+    EstimateResult::RmSearchCandidate& cand = res.rm_search;
+    cand.ran = true;
+    cand.ok = sr.ok;
+    cand.message = sr.message;
+    if (sr.ok) {
+      cand.R21 = sr.R21;
+      cand.silhouette_mismatch = sr.silhouette_mismatch;
+      cand.round0_rm_score = RmAlignmentScore(round0_rm1, round0_rm2, Gbr{}, sr.R21, Gbr{}, mo.rm_align);
+    }
+    res.time_joint_s += Since(t_search);
+    std::snprintf(line, sizeof line, "RM search: %s, score on round 0's RMs %.4f (best round %.4f), %.2f s",
+                  sr.ok ? "solved" : sr.message.c_str(), cand.round0_rm_score, kept.score, Since(t_search));
+    say(line);
+    if (sr.ok && cand.round0_rm_score > -1.0 && (kept.round < 0 || cand.round0_rm_score > kept.score)) {
+      cand.kept = true;
+      std::snprintf(line, sizeof line, "the RM search's pose is kept: it scores best on round 0's RMs (%.4f against %.4f)",
+                    cand.round0_rm_score, kept.score);
+      kept_note = line;
+      say(kept_note);
+      res.ok = true;
+      res.kept_round = -1;
+      res.R21 = sr.R21;
+      res.match = std::move(round0_match);
+      res.report = SolverReport{};  // GBRs identity, no inliers, no translation
+      res.no_rm = NoRmResult{};
+      c1 = input1;
+      c2 = input2;
+      total1 = total2 = Gbr{};
+    }
+  }
+  if (!res.rm_search.kept && best_rm && kept.round >= 0 && kept.round != res.kept_round) {
     std::snprintf(line, sizeof line, "round %d's pose is kept: it scores best on round 0's RMs (%.4f)", kept.round, kept.score);
     kept_note = line;
     say(kept_note);

@@ -35,6 +35,13 @@ struct EstimateOptions {
   // consolidation); or "last": the last round that solved, as in the paper. use_rm only
   // (docs/estimate.md, "Which round to keep").
   std::string keep_round = "best-rm";
+  // Opt-in (best-rm only; docs/estimate.md, "The RM search as a candidate"): the rotation from
+  // round 0's two RMs alone (SearchRmRotation with rm_search, its widths those of the two input
+  // masks unless a crop is clipped: the silhouettes' width curve) competes with the rounds. It is
+  // scored like them on round 0's RMs, with G1 = G2 = I (the input normals as they are); when it
+  // scores best it is the answer (GBRs identity, the matches of round 0, no translation).
+  bool rm_search_candidate = false;
+  RmRotationSearchOptions rm_search;
   bool use_rm = true;              // false: the "no-rm" ablation (SolveNoRm, no RMs, no GBR)
   // When the two-step solver does not resolve eta (step 1 on noisy single-view normals
   // often gives a G21 with no plausible decomposition), "auto" retries with the w/o-RM
@@ -89,7 +96,15 @@ struct EstimateResult {
   SolverReport report;             // the final round's solver report (its GBRs are the round's)
   NoRmResult no_rm;                // the final round's result with use_rm false
   std::vector<EstimateRound> rounds;
-  int kept_round = -1;             // the round whose pose is the answer (keep_round; -1: none solved)
+  int kept_round = -1;             // the round whose pose is the answer (keep_round; -1: none solved or the RM search's)
+  struct RmSearchCandidate {       // EstimateOptions::rm_search_candidate
+    bool ran = false, ok = false;
+    bool kept = false;             // its pose is the answer
+    Mat3 R21 = Mat3::Identity();
+    double round0_rm_score = -1.0;     // RmAlignmentScore on round 0's RMs, G1 = G2 = I
+    double silhouette_mismatch = -1.0; // WidthMismatch at R21 (-1 without widths)
+    std::string message;
+  } rm_search;
   SingleViewResult view1, view2;   // the single-view results (network normals, RM, depth)
   Image normals1, normals2;        // final working-size normals (undistorted, consolidated)
   RmGrid rm1, rm2;                 // final RMs (reflection layout)

@@ -89,12 +89,23 @@ json EstimateToJson(const EstimateResult& r, const EstimateOptions& o) {
         x["gbr1_round"] = GbrJson(rr.g1);
         x["gbr2_round"] = GbrJson(rr.g2);
       }
-      if (r.kept_round < 0 || rr.round <= r.kept_round) last_ok = &rr;  // the kept round's inliers
+      if (!r.rm_search.kept && (r.kept_round < 0 || rr.round <= r.kept_round)) last_ok = &rr;  // the kept round's inliers
     }
     rounds.push_back(x);
   }
   j["rounds"] = rounds;
   j["kept_round"] = r.kept_round;
+  if (r.rm_search.ran) {
+    json c = {{"ok", r.rm_search.ok}, {"kept", r.rm_search.kept}, {"message", r.rm_search.message}};
+    if (r.rm_search.ok) {
+      const EulerZXZ ce = RotationToEulerZXZ(r.rm_search.R21);
+      c["R21"] = Mat(r.rm_search.R21);
+      c["euler_zxz_deg"] = {RadToDeg(ce.phi), RadToDeg(ce.eta), RadToDeg(ce.theta)};
+      c["round0_rm_score"] = r.rm_search.round0_rm_score;
+      c["silhouette_width_mismatch"] = r.rm_search.silhouette_mismatch >= 0.0 ? json(r.rm_search.silhouette_mismatch) : json(nullptr);
+    }
+    j["rm_search_candidate"] = c;
+  }
   j["inliers"] = last_ok ? json{{"pixel_normal", last_ok->pixel_inliers}, {"reflection", last_ok->reflection_inliers}}
                          : json{{"pixel_normal", 0}, {"reflection", 0}};
   j["timing_s"] = {{"single_view", r.time_single_view_s}, {"match", r.time_match_s}, {"solve", r.time_solve_s},

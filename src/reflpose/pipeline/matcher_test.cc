@@ -511,6 +511,32 @@ TEST(MatcherRendered, EstimateKeepsTheRoundThatScoresBestOnRoundZerosRms) {
   std::printf("; kept round %d\n", kept.kept_round);
   o.keep_round = "first";
   EXPECT_THROW(EstimatePose(pr.view1.radiance, m1, pr.view2.radiance, m2, o), std::invalid_argument);
+  // The RM search as a candidate: scored like the rounds on round 0's RMs (G1 = G2 = I); the answer
+  // is the candidate's pose exactly when it scores higher than the best round's.
+  o.keep_round = "best-rm";
+  o.rounds = 0;
+  o.rm_search_candidate = true;
+  const EstimateResult cand = EstimatePose(pr.view1.radiance, m1, pr.view2.radiance, m2, o);
+  ASSERT_TRUE(cand.ok) << cand.message;
+  ASSERT_TRUE(cand.rm_search.ran);
+  ASSERT_TRUE(cand.rm_search.ok) << cand.rm_search.message;
+  ASSERT_EQ(cand.rounds.size(), 1u);
+  ASSERT_TRUE(cand.rounds[0].ok);
+  EXPECT_GE(cand.rm_search.silhouette_mismatch, 0.0);  // the masks' widths were used
+  EXPECT_EQ(cand.rm_search.kept, cand.rm_search.round0_rm_score > cand.rounds[0].round0_rm_score);
+  if (cand.rm_search.kept) {
+    EXPECT_EQ(cand.kept_round, -1);
+    EXPECT_LT(RotationErrorDeg(cand.R21, cand.rm_search.R21), 1e-9);
+    EXPECT_LT((GbrMatrix(cand.g1) - Mat3::Identity()).norm() + (GbrMatrix(cand.g2) - Mat3::Identity()).norm(), 1e-12);
+  } else {
+    EXPECT_EQ(cand.kept_round, 0);
+    EXPECT_LT(RotationErrorDeg(cand.R21, cand.rounds[0].R21), 1e-9);
+  }
+  std::printf("[rm search candidate] round 0 %.2f deg (score %.4f), search %.2f deg (score %.4f, mismatch %.4f), kept: %s\n",
+              RotationErrorDeg(cand.rounds[0].R21, pr.R21), cand.rounds[0].round0_rm_score, RotationErrorDeg(cand.rm_search.R21, pr.R21),
+              cand.rm_search.round0_rm_score, cand.rm_search.silhouette_mismatch, cand.rm_search.kept ? "search" : "round 0");
+  o.keep_round = "last";  // the candidate competes on the best-rm score only
+  EXPECT_THROW(EstimatePose(pr.view1.radiance, m1, pr.view2.radiance, m2, o), std::invalid_argument);
 }
 #endif  // REFLPOSE_HAVE_RENDER
 

@@ -16,6 +16,7 @@
 #include "reflpose/pipeline/distortion.h"
 #include "reflpose/pipeline/estimate_output.h"
 #include "reflpose/pipeline/training_data.h"
+#include "reflpose/shape/silhouette.h"
 
 namespace reflpose {
 namespace {
@@ -55,6 +56,8 @@ std::string PairsBenchOptions::Check() const {
     }
     if (m == "no-aug" && no_aug_normal_model.empty()) return "no-aug needs the feature model trained without GBR augmentation";
   }
+  const std::string bad_search = rm_search.Check();
+  if (!bad_search.empty()) return "rm-search: " + bad_search;
   return estimate.Check();
 }
 
@@ -100,7 +103,13 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           row.error_deg = RotationErrorDeg(Mat3::Identity(), gt);
           row.time_s = Since(t0);
         } else if (method == "rm-search") {  // the rotation from the two RMs alone (opt-in)
-          const RmRotationSearchResult r = RmRotationFromImages(im1, m1, im2, m2, pair_options);
+          RmRotationSearchOptions search = o.rm_search;
+          if (o.rm_search_silhouette) {
+            search.widths1 = MaskWidths(m1);
+            search.widths2 = MaskWidths(m2);
+          }
+          const RmRotationSearchResult r = RmRotationFromImages(im1, m1, im2, m2, pair_options, search);
+          row.silhouette_mismatch = r.silhouette_mismatch;
           row.ok = r.ok;
           row.message = r.message;
           if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
@@ -129,6 +138,8 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
           row.silhouette_mismatch = r.silhouette_mismatch;
           row.kept_round = r.kept_round;
+          row.rm_search_kept = r.rm_search.kept;
+          if (r.rm_search.ok) row.rm_search_error_deg = RotationErrorDeg(r.rm_search.R21, gt);
           for (const EstimateRound& rr : r.rounds) {
             row.round_errors_deg.push_back(rr.ok ? RotationErrorDeg(rr.R21, gt) : -1.0);
             row.round0_rm_scores.push_back(rr.round0_rm_score);

@@ -31,6 +31,10 @@ struct PairsBenchOptions {
   // kept) instead of estimate's (tuned for network normals). The joint refinement's own gain
   // on good normals.
   bool gt_normals = false;
+  // rm-search: the search's options; with rm_search_silhouette (default) its widths are the two
+  // input masks' (shape/silhouette.h MaskWidths): the search keeps to the silhouettes' width curve.
+  RmRotationSearchOptions rm_search;
+  bool rm_search_silhouette = true;
   double noise_deg = 3.0;
   uint64_t seed = 1;
   std::string Check() const;
@@ -47,6 +51,8 @@ struct PairsBenchRow {
   std::vector<double> round_errors_deg;  // estimate methods: error after each round (-1: round failed)
   std::vector<double> round0_rm_scores;  // estimate methods: each round's EstimateRound::round0_rm_score
   int kept_round = -1;                   // estimate methods: EstimateResult::kept_round
+  bool rm_search_kept = false;           // estimate methods: the RM search candidate's pose is the answer
+  double rm_search_error_deg = -1.0;     // estimate methods: the RM search candidate's error (-1: not run or failed)
   double silhouette_mismatch = -1.0;     // estimate methods: the final pose's silhouette check (-1: not run)
 };
 

@@ -670,7 +670,30 @@ std::string RmRotationSearchOptions::Check() const {
     return "grid steps must be in (0, 90] deg";
   if (!(max_eta_deg >= 0.0 && max_eta_deg <= 180.0)) return "max_eta_deg must be in [0, 180]";
   if (grid_texels < 10 || keep < 1 || refine_evals < 0) return "grid_texels >= 10, keep >= 1, refine_evals >= 0";
+  if (widths1.empty() != widths2.empty()) return "silhouette widths of both views or of neither";
+  if (!(max_angle_deg > 0.0 && max_angle_deg <= 180.0)) return "max_angle_deg must be in (0, 180]";
+  if (!(curve_phi_step_deg > 0.0 && curve_phi_step_deg <= 90.0)) return "curve_phi_step_deg must be in (0, 90]";
+  if (!(silhouette_weight >= 0.0) || !(silhouette_sigma > 0.0)) return "silhouette_weight >= 0, silhouette_sigma > 0";
   return "";
+}
+
+std::vector<double> WidthCurveThetas(const std::vector<double>& widths1, const std::vector<double>& widths2, double phi) {
+  std::vector<double> out;
+  if (widths1.empty() || widths2.empty()) return out;
+  const double w1 = WidthAt(widths1, phi);
+  constexpr int kSamples = 1440;  // 0.25 deg
+  const double step = 2.0 * kPi / kSamples;
+  double f0 = WidthAt(widths2, 0.0) - w1;
+  for (int i = 0; i < kSamples; ++i) {
+    const double f1 = WidthAt(widths2, step * (i + 1)) - w1;
+    if (f0 == 0.0) {
+      out.push_back(step * i);
+    } else if ((f0 < 0.0) != (f1 < 0.0) && f1 != 0.0) {
+      out.push_back(step * (i + f0 / (f0 - f1)));
+    }
+    f0 = f1;
+  }
+  return out;
 }
 
 namespace {
@@ -681,18 +704,38 @@ std::vector<std::array<double, 4>> ScoreRotationGrid(const RmGrid& rm1, const Rm
   double c2 = 1.0;
   const std::vector<Texel> tg = SampleTexels(rm1, rm2, o, &c2, search.grid_texels);
   if (tg.empty()) return {};
-  const int np = static_cast<int>(std::ceil(360.0 / search.step_deg - 1e-9));
   const int ne = static_cast<int>(std::floor(search.max_eta_deg / search.eta_step_deg + 1e-9)) + 1;
-  std::vector<std::array<double, 4>> grid(static_cast<size_t>(np) * ne * np);
-  // One (phi, theta) row per task; the results are taken in grid order.
+  // The (phi, thetas) rows: every theta of the grid, or those on the silhouettes' width curve.
+  std::vector<double> phis;
+  std::vector<std::vector<double>> thetas;
+  const bool curve = !search.widths1.empty() && !search.widths2.empty();
+  if (!curve) {
+    const int np = static_cast<int>(std::ceil(360.0 / search.step_deg - 1e-9));
+    std::vector<double> all(np);
+    for (int b = 0; b < np; ++b) all[b] = DegToRad(search.step_deg * b);
+    for (int a = 0; a < np; ++a) {
+      phis.push_back(DegToRad(search.step_deg * a));
+      thetas.push_back(all);
+    }
+  } else {
+    const int nc = static_cast<int>(std::ceil(360.0 / search.curve_phi_step_deg - 1e-9));
+    for (int a = 0; a < nc; ++a) {
+      const double phi = DegToRad(search.curve_phi_step_deg * a);
+      phis.push_back(phi);
+      thetas.push_back(WidthCurveThetas(search.widths1, search.widths2, phi));
+    }
+  }
+  std::vector<size_t> offset(phis.size() + 1, 0);
+  for (size_t a = 0; a < phis.size(); ++a) offset[a + 1] = offset[a] + ne * thetas[a].size();
+  std::vector<std::array<double, 4>> grid(offset.back());
+  // One phi row per task; the results are taken in grid order (phi, eta, theta).
 #pragma omp parallel for schedule(dynamic)
-  for (int a = 0; a < np; ++a)
+  for (int a = 0; a < static_cast<int>(phis.size()); ++a)
     for (int e = 0; e < ne; ++e)
-      for (int b = 0; b < np; ++b) {
-        const double phi = DegToRad(search.step_deg * a), eta = DegToRad(search.eta_step_deg * e),
-                     theta = DegToRad(search.step_deg * b);
+      for (size_t b = 0; b < thetas[a].size(); ++b) {
+        const double phi = phis[a], eta = DegToRad(search.eta_step_deg * e), theta = thetas[a][b];
         const double sc = ScoreTransfer(g1, EulerZXZToRotation<double>(phi, eta, theta), g2, tg, rm2, c2, o, nullptr).corr;
-        grid[(static_cast<size_t>(a) * ne + e) * np + b] = {sc, phi, eta, theta};
+        grid[offset[a] + e * thetas[a].size() + b] = {sc, phi, eta, theta};
       }
   return grid;
 }
@@ -732,7 +775,7 @@ RmRotationSearchResult SearchRmRotation(const RmGrid& rm1, const RmGrid& rm2, co
   const Gbr I;
   double c2 = 1.0;
   const std::vector<Texel> tf = SampleTexels(rm1, rm2, o, &c2, o.max_texels);
-  const std::vector<std::array<double, 4>> grid = tf.empty() ? std::vector<std::array<double, 4>>{}
+  std::vector<std::array<double, 4>> grid = tf.empty() ? std::vector<std::array<double, 4>>{}
                                                              : ScoreRotationGrid(rm1, rm2, I, I, o, search);
   if (grid.empty()) {
     res.message = "too few confident RM texels";
@@ -740,13 +783,26 @@ RmRotationSearchResult SearchRmRotation(const RmGrid& rm1, const RmGrid& rm2, co
   }
   auto rot = [](double phi, double eta, double theta) { return EulerZXZToRotation<double>(phi, eta, theta); };
   res.evaluations = static_cast<int>(grid.size());
+  if (search.max_angle_deg < 180.0)  // the prior: grid rotations beyond it are not candidates
+    for (std::array<double, 4>& g : grid)
+      if (RotationErrorDeg(rot(g[1], g[2], g[3]), Mat3::Identity()) > search.max_angle_deg) g[0] = -2.0;
   std::vector<size_t> order(grid.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = i;
   const size_t k = std::min<size_t>(search.keep, order.size());
   std::partial_sort(order.begin(), order.begin() + k, order.end(),
                     [&](size_t x, size_t y) { return grid[x][0] > grid[y][0] || (grid[x][0] == grid[y][0] && x < y); });
   using V3 = Eigen::Matrix<double, 3, 1>;
-  auto objective = [&](const V3& x) { return ScoreTransfer(I, rot(x(0), x(1), x(2)), I, tf, rm2, c2, o, nullptr).corr; };
+  const bool curve = !search.widths1.empty() && !search.widths2.empty();
+  auto mismatch = [&](const V3& x) { return WidthMismatch(search.widths1, search.widths2, x(0), x(2)); };
+  const bool bounded = search.max_angle_deg < 180.0;
+  auto objective = [&](const V3& x) {
+    const Mat3 R = rot(x(0), x(1), x(2));
+    if (bounded && RotationErrorDeg(R, Mat3::Identity()) > search.max_angle_deg) return -1.0;
+    const double sc = ScoreTransfer(I, R, I, tf, rm2, c2, o, nullptr).corr;
+    if (!curve || sc <= -1.0) return sc;
+    const double m = mismatch(x) / search.silhouette_sigma;
+    return std::max(sc - search.silhouette_weight * 0.5 * m * m, -1.0 + 1e-9);  // above -1: still a valid score
+  };
   std::vector<V3> xs(k);
   std::vector<double> fs(k, -2.0);
 #pragma omp parallel for schedule(dynamic)
@@ -771,7 +827,8 @@ RmRotationSearchResult SearchRmRotation(const RmGrid& rm1, const RmGrid& rm2, co
   }
   res.ok = true;
   res.R21 = rot(xs[best](0), xs[best](1), xs[best](2));
-  res.score = fs[best];
+  res.score = ScoreTransfer(I, res.R21, I, tf, rm2, c2, o, nullptr).corr;
+  if (curve) res.silhouette_mismatch = mismatch(xs[best]);
   return res;
 }
 

@@ -223,15 +223,35 @@ struct RmRotationSearchOptions {
   int grid_texels = 750;        // RM1 texels scored on the grid
   int keep = 5;                 // grid maxima refined
   int refine_evals = 150;       // Nelder-Mead evaluations per refined start
+  // Both non-empty (shape/silhouette.h MaskWidths of the two views' input masks; SearchRmRotation
+  // only): the search keeps to the silhouettes' width curve W1(phi) = W2(theta) (docs/matching.md,
+  // "Silhouette widths"). The grid takes phi every curve_phi_step_deg and, for each, every theta in
+  // [0, 360) where view 2's width crosses view 1's (linear between 0.25-deg samples), with eta as
+  // above; Nelder-Mead maximises the score - silhouette_weight x 0.5 x (WidthMismatch /
+  // silhouette_sigma)^2. Empty: the plain grid.
+  std::vector<double> widths1, widths2;
+  // SearchRmRotation only: only rotations of at most this angle are candidates (grid) and accepted
+  // (Nelder-Mead): a prior that the two views are at most this far apart (beyond 90 deg they share
+  // little of the surface). 180 = none.
+  double max_angle_deg = 90.0;
+  double curve_phi_step_deg = 5.0;
+  double silhouette_weight = 0.1;
+  double silhouette_sigma = 0.01;
   std::string Check() const;
 };
 struct RmRotationSearchResult {
   bool ok = false;
   Mat3 R21 = Mat3::Identity();
-  double score = -1.0;          // at R21, on options.max_texels texels
+  double score = -1.0;          // at R21, on options.max_texels texels (without the silhouette term)
+  double silhouette_mismatch = -1.0;  // WidthMismatch at R21 (-1 without widths)
   int evaluations = 0;
   std::string message;          // why not ok
 };
+// The thetas in [0, 2 pi) where view 2's width crosses view 1's width at phi (the silhouettes' width
+// curve W1(phi) = W2(theta); tables of shape/silhouette.h MaskWidths), in increasing order, linear
+// between 0.25-deg samples. Empty when a table is.
+std::vector<double> WidthCurveThetas(const std::vector<double>& widths1, const std::vector<double>& widths2, double phi);
+
 RmRotationSearchResult SearchRmRotation(const RmGrid& rm1, const RmGrid& rm2, const RmAlignOptions& options = {},
                                         const RmRotationSearchOptions& search = {});
 

@@ -19,6 +19,7 @@
 #include "reflpose/solver/combined_transform.h"
 #include "reflpose/solver/decomposition.h"
 #include "reflpose/solver/synthetic.h"
+#include "reflpose/shape/silhouette.h"
 
 namespace reflpose {
 namespace {
@@ -415,6 +416,64 @@ TEST(RmRotationSearch, FindsTheRotationOfTwoMirrorSpheresFromTheirRmsAlone) {
   bad.step_deg = 0.0;
   EXPECT_THROW(SearchRmRotation(rm1, rm2, {}, bad), std::invalid_argument);
   EXPECT_THROW(SearchRmRotation(rm1, RmGrid{}), std::invalid_argument);
+}
+
+// The widths of an ellipsoid's orthographic silhouette (semi-axes abc, object-to-camera rotation
+// R) in the layout of shape/silhouette.h MaskWidths: entry k along (cos a, sin a), a = k pi / bins.
+std::vector<double> EllipsoidWidths(const Vec3& abc, const Mat3& R, int bins = 720) {
+  const Mat3 M = R * abc.cwiseProduct(abc).asDiagonal() * R.transpose();
+  std::vector<double> w(bins);
+  for (int k = 0; k < bins; ++k) {
+    const double a = kPi * k / bins;
+    const Vec3 u(std::cos(a), std::sin(a), 0.0);
+    w[k] = 2.0 * std::sqrt(u.dot(M * u));
+  }
+  return w;
+}
+
+TEST(RmRotationSearch, KeepsToTheSilhouettesWidthCurveAndTheAnglePrior) {
+  // Two mirror spheres 30 deg apart, with the widths of an ellipsoid seen by the same two cameras
+  // (x1 = R21 x2). The true (phi, theta) lie on the width curve; the search on the curve finds the
+  // rotation and meets the constraint; the angle prior bounds the answer.
+  const Mat3 R21 = RotationFromAxisAngle(Vec3(0.4, -0.7, 0.3).normalized() * DegToRad(30.0));
+  const RmGrid rm1 = SphereRm(Mat3::Identity(), Gbr{}), rm2 = SphereRm(R21.transpose(), Gbr{});
+  const Mat3 R_obj = RotationFromAxisAngle(Vec3(0.2, 0.9, -0.3).normalized() * DegToRad(40.0));
+  RmRotationSearchOptions s;
+  s.widths1 = EllipsoidWidths(Vec3(30.0, 45.0, 60.0), R_obj);
+  s.widths2 = EllipsoidWidths(Vec3(30.0, 45.0, 60.0), R21.transpose() * R_obj);
+  const EulerZXZ e = RotationToEulerZXZ(R21);
+  EXPECT_LT(WidthMismatch(s.widths1, s.widths2, e.phi, e.theta), 1e-3);
+  // The curve at the true phi holds the true theta, and every theta on it meets the constraint.
+  const std::vector<double> thetas = WidthCurveThetas(s.widths1, s.widths2, e.phi);
+  ASSERT_FALSE(thetas.empty());
+  double nearest = 1e9;
+  for (const double t : thetas) {
+    EXPECT_LT(WidthMismatch(s.widths1, s.widths2, e.phi, t), 1e-3);
+    nearest = std::min(nearest, std::abs(WrapAngle(t - e.theta)));
+  }
+  EXPECT_LT(RadToDeg(nearest), 0.5);
+  const RmRotationSearchResult r = SearchRmRotation(rm1, rm2, {}, s);
+  ASSERT_TRUE(r.ok) << r.message;
+  const double err = RotationErrorDeg(r.R21, R21);
+  std::printf("[rm rotation search on the width curve] error %.2f deg, mismatch %.5f, %d evaluations\n", err,
+              r.silhouette_mismatch, r.evaluations);
+  EXPECT_LT(err, 3.0);
+  EXPECT_GE(r.silhouette_mismatch, 0.0);
+  EXPECT_LT(r.silhouette_mismatch, 0.005);
+  // A prior of 20 deg rules the truth out: the answer stays within it.
+  RmRotationSearchOptions near = s;
+  near.max_angle_deg = 20.0;
+  const RmRotationSearchResult b = SearchRmRotation(rm1, rm2, {}, near);
+  if (b.ok) EXPECT_LE(RotationErrorDeg(b.R21, Mat3::Identity()), 20.0 + 1e-6);
+  // Without widths there is no mismatch to report; one-sided widths and bad bounds are refused.
+  EXPECT_EQ(SearchRmRotation(rm1, rm2).silhouette_mismatch, -1.0);
+  RmRotationSearchOptions one = s;
+  one.widths2.clear();
+  EXPECT_THROW(SearchRmRotation(rm1, rm2, {}, one), std::invalid_argument);
+  RmRotationSearchOptions zero;
+  zero.max_angle_deg = 0.0;
+  EXPECT_THROW(SearchRmRotation(rm1, rm2, {}, zero), std::invalid_argument);
+  EXPECT_TRUE(WidthCurveThetas({}, s.widths2, 0.3).empty());
 }
 
 TEST(RmRotationSearch, CandidatesAreTheBestSeparatedGridRotations) {
