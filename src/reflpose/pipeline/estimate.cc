@@ -239,6 +239,28 @@ SingleViewPair RunSingleViews(const Image& image1_in, const Image& mask1, const 
   return p;
 }
 
+// EstimateOptions::rm_search_candidate: SearchRmRotation on round 0's RMs (on the masks' width
+// curve when both are given), its pose scored like the rounds' (RmAlignmentScore, G1 = G2 = I).
+EstimateResult::RmSearchCandidate RmSearchCandidateOf(const RmGrid& rm1, const RmGrid& rm2, const Image* mask1,
+                                                      const Image* mask2, RmRotationSearchOptions search,
+                                                      const RmAlignOptions& align) {
+  if (mask1 && mask2) {
+    search.widths1 = MaskWidths(*mask1);
+    search.widths2 = MaskWidths(*mask2);
+  }
+  const RmRotationSearchResult sr = SearchRmRotation(rm1, rm2, align, search);
+  EstimateResult::RmSearchCandidate c;
+  c.ran = true;
+  c.ok = sr.ok;
+  c.message = sr.message;
+  if (sr.ok) {
+    c.R21 = sr.R21;
+    c.silhouette_mismatch = sr.silhouette_mismatch;
+    c.round0_rm_score = RmAlignmentScore(rm1, rm2, Gbr{}, sr.R21, Gbr{}, align);
+  }
+  return c;
+}
+
 }  // namespace
 
 RmRotationSearchResult RmRotationFromImages(const Image& image1_in, const Image& mask1, const Image& image2_in,
@@ -442,34 +464,23 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
   if (o.rm_search_candidate && best_rm && !round0_rm1.empty()) {  // the RM search competes with the rounds
     say("RM search: the rotation from round 0's RMs alone");
     const auto t_search = std::chrono::steady_clock::now();
-    RmRotationSearchOptions search = o.rm_search;
-    if (!res.view1.crop.clipped && !res.view2.crop.clipped) {
-      search.widths1 = MaskWidths(mask1);
-      search.widths2 = MaskWidths(mask2);
-    }
-    const RmRotationSearchResult sr = SearchRmRotation(round0_rm1, round0_rm2, mo.rm_align, search);
-    EstimateResult::RmSearchCandidate& cand = res.rm_search;
-    cand.ran = true;
-    cand.ok = sr.ok;
-    cand.message = sr.message;
-    if (sr.ok) {
-      cand.R21 = sr.R21;
-      cand.silhouette_mismatch = sr.silhouette_mismatch;
-      cand.round0_rm_score = RmAlignmentScore(round0_rm1, round0_rm2, Gbr{}, sr.R21, Gbr{}, mo.rm_align);
-    }
+    const bool widths = !res.view1.crop.clipped && !res.view2.crop.clipped;
+    res.rm_search = RmSearchCandidateOf(round0_rm1, round0_rm2, widths ? &mask1 : nullptr, widths ? &mask2 : nullptr,
+                                        o.rm_search, mo.rm_align);
+    const EstimateResult::RmSearchCandidate& cand = res.rm_search;
     res.time_joint_s += Since(t_search);
     std::snprintf(line, sizeof line, "RM search: %s, score on round 0's RMs %.4f (best round %.4f), %.2f s",
-                  sr.ok ? "solved" : sr.message.c_str(), cand.round0_rm_score, kept.score, Since(t_search));
+                  cand.ok ? "solved" : cand.message.c_str(), cand.round0_rm_score, kept.score, Since(t_search));
     say(line);
-    if (sr.ok && cand.round0_rm_score > -1.0 && (kept.round < 0 || cand.round0_rm_score > kept.score)) {
-      cand.kept = true;
+    if (cand.ok && cand.round0_rm_score > -1.0 && (kept.round < 0 || cand.round0_rm_score > kept.score)) {
+      res.rm_search.kept = true;
       std::snprintf(line, sizeof line, "the RM search's pose is kept: it scores best on round 0's RMs (%.4f against %.4f)",
                     cand.round0_rm_score, kept.score);
       kept_note = line;
       say(kept_note);
       res.ok = true;
       res.kept_round = -1;
-      res.R21 = sr.R21;
+      res.R21 = cand.R21;
       res.match = std::move(round0_match);
       res.report = SolverReport{};  // GBRs identity, no inliers, no translation
       res.no_rm = NoRmResult{};
