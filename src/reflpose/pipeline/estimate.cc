@@ -244,10 +244,7 @@ SingleViewPair RunSingleViews(const Image& image1_in, const Image& mask1, const 
 EstimateResult::RmSearchCandidate RmSearchCandidateOf(const RmGrid& rm1, const RmGrid& rm2, const Image* mask1,
                                                       const Image* mask2, RmRotationSearchOptions search,
                                                       const RmAlignOptions& align) {
-  if (mask1 && mask2) {
-    search.widths1 = MaskWidths(*mask1);
-    search.widths2 = MaskWidths(*mask2);
-  }
+  if (mask1 && mask2) search.SetWidths(*mask1, *mask2);
   const RmRotationSearchResult sr = SearchRmRotation(rm1, rm2, align, search);
   EstimateResult::RmSearchCandidate c;
   c.ran = true;

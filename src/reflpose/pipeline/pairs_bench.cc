@@ -16,7 +16,6 @@
 #include "reflpose/pipeline/distortion.h"
 #include "reflpose/pipeline/estimate_output.h"
 #include "reflpose/pipeline/training_data.h"
-#include "reflpose/shape/silhouette.h"
 
 namespace reflpose {
 namespace {
@@ -104,10 +103,7 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           row.time_s = Since(t0);
         } else if (method == "rm-search") {  // the rotation from the two RMs alone (opt-in)
           RmRotationSearchOptions search = o.rm_search;
-          if (o.rm_search_silhouette) {
-            search.widths1 = MaskWidths(m1);
-            search.widths2 = MaskWidths(m2);
-          }
+          if (o.rm_search_silhouette) search.SetWidths(m1, m2);
           const RmRotationSearchResult r = RmRotationFromImages(im1, m1, im2, m2, pair_options, search);
           row.silhouette_mismatch = r.silhouette_mismatch;
           row.ok = r.ok;

@@ -677,6 +677,11 @@ std::string RmRotationSearchOptions::Check() const {
   return "";
 }
 
+void RmRotationSearchOptions::SetWidths(const Image& mask1, const Image& mask2) {
+  widths1 = MaskWidths(mask1);
+  widths2 = MaskWidths(mask2);
+}
+
 std::vector<double> WidthCurveThetas(const std::vector<double>& widths1, const std::vector<double>& widths2, double phi) {
   std::vector<double> out;
   if (widths1.empty() || widths2.empty()) return out;
@@ -708,7 +713,7 @@ std::vector<std::array<double, 4>> ScoreRotationGrid(const RmGrid& rm1, const Rm
   // The (phi, thetas) rows: every theta of the grid, or those on the silhouettes' width curve.
   std::vector<double> phis;
   std::vector<std::vector<double>> thetas;
-  const bool curve = !search.widths1.empty() && !search.widths2.empty();
+  const bool curve = search.UsesWidths();
   if (!curve) {
     const int np = static_cast<int>(std::ceil(360.0 / search.step_deg - 1e-9));
     std::vector<double> all(np);
@@ -792,7 +797,7 @@ RmRotationSearchResult SearchRmRotation(const RmGrid& rm1, const RmGrid& rm2, co
   std::partial_sort(order.begin(), order.begin() + k, order.end(),
                     [&](size_t x, size_t y) { return grid[x][0] > grid[y][0] || (grid[x][0] == grid[y][0] && x < y); });
   using V3 = Eigen::Matrix<double, 3, 1>;
-  const bool curve = !search.widths1.empty() && !search.widths2.empty();
+  const bool curve = search.UsesWidths();
   auto mismatch = [&](const V3& x) { return WidthMismatch(search.widths1, search.widths2, x(0), x(2)); };
   const bool bounded = search.max_angle_deg < 180.0;
   auto objective = [&](const V3& x) {

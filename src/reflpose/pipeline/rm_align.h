@@ -237,6 +237,9 @@ struct RmRotationSearchOptions {
   double curve_phi_step_deg = 5.0;
   double silhouette_weight = 0.1;
   double silhouette_sigma = 0.01;
+  bool UsesWidths() const { return !widths1.empty() && !widths2.empty(); }
+  // widths1/2 = shape/silhouette.h MaskWidths of the two views' input masks.
+  void SetWidths(const Image& mask1, const Image& mask2);
   std::string Check() const;
 };
 struct RmRotationSearchResult {

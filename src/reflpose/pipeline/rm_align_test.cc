@@ -464,7 +464,9 @@ TEST(RmRotationSearch, KeepsToTheSilhouettesWidthCurveAndTheAnglePrior) {
   RmRotationSearchOptions near = s;
   near.max_angle_deg = 20.0;
   const RmRotationSearchResult b = SearchRmRotation(rm1, rm2, {}, near);
-  if (b.ok) EXPECT_LE(RotationErrorDeg(b.R21, Mat3::Identity()), 20.0 + 1e-6);
+  if (b.ok) {
+    EXPECT_LE(RotationErrorDeg(b.R21, Mat3::Identity()), 20.0 + 1e-6);
+  }
   // Without widths there is no mismatch to report; one-sided widths and bad bounds are refused.
   EXPECT_EQ(SearchRmRotation(rm1, rm2).silhouette_mismatch, -1.0);
   RmRotationSearchOptions one = s;
