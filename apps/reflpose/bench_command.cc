@@ -764,7 +764,8 @@ void RunBenchPairs(const BenchPairsArgs& a) {
                          {"message", r.message}, {"time_s", r.time_s}, {"matches", r.matches}, {"inliers", r.inliers},
                          {"reflection_matches", r.reflection_matches}, {"reflection_inliers", r.reflection_inliers},
                          {"round_errors_deg", r.round_errors_deg}, {"round0_rm_scores", r.round0_rm_scores}, {"kept_round", r.kept_round}, {"rm_search_kept", r.rm_search_kept}, {"rm_search_error_deg", r.rm_search_error_deg},
-                         {"silhouette_mismatch", r.silhouette_mismatch >= 0.0 ? nlohmann::json(r.silhouette_mismatch) : nlohmann::json(nullptr)}});
+                         {"silhouette_mismatch", r.silhouette_mismatch >= 0.0 ? nlohmann::json(r.silhouette_mismatch) : nlohmann::json(nullptr)},
+                         {"R21", r.ok ? MatToJson(r.R21) : nlohmann::json(nullptr)}, {"gt_R21", MatToJson(r.gt_R21)}});
   }
   for (const PairsBenchSummary& s : sum) {
     j["summary"].push_back({{"method", s.method}, {"pairs", s.pairs}, {"failures", s.failures}, {"mean_deg", s.mean_deg},

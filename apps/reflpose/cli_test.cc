@@ -288,6 +288,26 @@ TEST_F(Cli, EstimateWritesEveryOutput) {
   EXPECT_EQ(pn.width, 128);
   EXPECT_EQ(Exec("shape --split " + P("split") + " --out " + P("pred")).code, 0);  // resumes: nothing to do
   ExpectOneLineError("shape --split " + P("split") + " --out " + P("est"), "not a predicted-normals split");
+
+  // `bench pairs` rows carry the answer's R21 and gt.json's (the identity method: R21 = I, the error
+  // is the true rotation's angle).
+  const ExecResult bp = Exec("bench pairs --pairs " + P("split") + " --method identity --out " + P("bp"));
+  ASSERT_EQ(bp.code, 0) << bp.out;
+  nlohmann::json pj, gj;
+  std::ifstream(P("bp/pairs.json")) >> pj;
+  std::ifstream(P("split/000000/gt.json")) >> gj;
+  ASSERT_EQ(pj["rows"].size(), 1u) << pj.dump();
+  const nlohmann::json& row = pj["rows"][0];
+  Mat3 gt, est;
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k) {
+      gt(i, k) = gj["R21"][i][k].get<double>();
+      est(i, k) = row["R21"][i][k].get<double>();
+      EXPECT_NEAR(row["gt_R21"][i][k].get<double>(), gt(i, k), 1e-12);
+    }
+  EXPECT_LT((est - Mat3::Identity()).norm(), 1e-12);
+  EXPECT_NEAR(row["error_deg"].get<double>(), RotationErrorDeg(Mat3::Identity(), gt), 1e-9);
+  EXPECT_GT(row["error_deg"].get<double>(), 10.0);  // euler (20, 30, -10) deg
 }
 
 TEST_F(Cli, NoReflectionRowsWritesStepOneAndExitsZero) {

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include <Eigen/Geometry>
@@ -258,6 +259,62 @@ EstimateResult::RmSearchCandidate RmSearchCandidateOf(const RmGrid& rm1, const R
   return c;
 }
 
+// One round's solve on its matches: step 2 from the matcher's step 1 (the rotation-seeded fallback of
+// supplement E when eta stays unresolved), or the w/o-RM solver for the no-rm ablation. The fallback
+// may replace m's reflection rows by its own alignment's.
+void SolveRound(const EstimateOptions& o, const MatchPipelineOptions& mo, MatchResult* m, EstimateRound* rr,
+                SolverReport* rep, NoRmResult* nr) {
+  if (o.use_rm) {
+    // The RM alignment already ran step 1 on these pixel rows with these options.
+    *rep = m->step1.ok ? SolveFromStep1(m->corrs, m->step1, o.solver) : SolveRelativePose(m->corrs, o.solver);
+    rr->strategy = "two-step";
+    if (!rep->eta_resolved && o.seed == "auto" && rr->pixel_matches >= 2) {
+      // Supplement E: the w/o-RM rotation as G21, the RMs aligned from it, step 2.
+      const NoRmResult seed = SolveNoRm(m->corrs, o.solver.step1);
+      if (seed.ok) {
+        Correspondences c = m->corrs;
+        const Step1Model sm = Step1ModelFromRotation(seed.R21, c, seed.inliers);
+        const RmGrid& a1 = m->rm1;
+        const RmGrid& a2 = m->rm2;
+        const RmAlignResult al = AlignRmsOverEta(sm, a1, a2, mo.rm_align);
+        if (al.ok) {
+          c.reflection = al.corrs;
+          SolverReport seeded = SolveSeededByRotation(c, seed.R21, seed.inliers, o.solver);
+          rr->seed_note = "two-step: " + rep->message;
+          if (seeded.eta_resolved) {
+            *rep = std::move(seeded);
+            m->corrs = std::move(c);
+            m->rm_px1 = al.px1;
+            m->rm_px2 = al.px2;
+            rr->strategy = "rotation-seeded";
+            rr->reflection_matches = static_cast<int>(m->corrs.reflection.size());
+          } else {
+            rr->seed_note += "; rotation-seeded: " + seeded.message;
+          }
+        } else {
+          rr->seed_note = "two-step: " + rep->message + "; rotation-seeded: the RMs share no plausible eta";
+        }
+      }
+    }
+    rr->ok = rep->eta_resolved;
+    rr->message = rep->message;
+    if (rr->ok) {
+      rr->R21 = rep->R21;
+      rr->g1 = rep->g1;
+      rr->g2 = rep->g2;
+      for (char c : rep->pixel_normal_inliers) rr->pixel_inliers += c ? 1 : 0;
+      for (char c : rep->reflection_inliers) rr->reflection_inliers += c ? 1 : 0;
+    }
+  } else {
+    *nr = rr->pixel_matches >= 2 ? SolveNoRm(m->corrs, o.solver.step1) : NoRmResult{};
+    rr->ok = nr->ok;
+    rr->message = nr->ok ? "" : "the w/o-RM solver found no rotation from " + std::to_string(rr->pixel_matches) + " pixel + 3D matches";
+    rr->R21 = nr->R21;
+    rr->pixel_inliers = nr->num_inliers;
+    rr->strategy = "no-rm";
+  }
+}
+
 }  // namespace
 
 RmRotationSearchResult RmRotationFromImages(const Image& image1_in, const Image& mask1, const Image& image2_in,
@@ -296,17 +353,20 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
   Gbr total1, total2;  // accumulated undistortion of the network normals
   Mat3 prev_R = Mat3::Identity();
   bool have_prev = false;
-  // keep_round "best-rm": round 0's RMs, and the state of the best-scoring round so far.
+  // keep_round "best-rm": round 0's RMs, and the answer that scores best on them so far: a round's,
+  // or (EstimateOptions::rm_search_candidate) the RM search's.
   RmGrid round0_rm1, round0_rm2;
-  struct Kept {
+  struct Answer {
+    bool from_search = false;  // the RM search's pose (round -1): GBRs identity, round 0's matches
     int round = -1;
-    double score = -1.0;
+    double score = -1.0;       // EstimateRound::round0_rm_score of the pose
     MatchResult match;
     SolverReport report;
-    ViewInput c1, c2;
+    ViewInput c1, c2;          // the normals the pose goes with
     Gbr total1, total2;
     Mat3 R21 = Mat3::Identity();
-  } kept;
+  };
+  std::optional<Answer> best;
   const bool best_rm = o.keep_round == "best-rm" && o.use_rm;
   const ViewInput input1 = c1, input2 = c2;  // round 0's normals (the RM search's answer keeps them)
   MatchResult round0_match;
@@ -362,55 +422,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     t = std::chrono::steady_clock::now();
     SolverReport rep;
     NoRmResult nr;
-    if (o.use_rm) {
-      // The RM alignment already ran step 1 on these pixel rows with these options.
-      rep = m.step1.ok ? SolveFromStep1(m.corrs, m.step1, o.solver) : SolveRelativePose(m.corrs, o.solver);
-      rr.strategy = "two-step";
-      if (!rep.eta_resolved && o.seed == "auto" && rr.pixel_matches >= 2) {
-        // Supplement E: the w/o-RM rotation as G21, the RMs aligned from it, step 2.
-        const NoRmResult seed = SolveNoRm(m.corrs, o.solver.step1);
-        if (seed.ok) {
-          Correspondences c = m.corrs;
-          const Step1Model sm = Step1ModelFromRotation(seed.R21, c, seed.inliers);
-          const RmGrid& a1 = m.rm1;
-          const RmGrid& a2 = m.rm2;
-          const RmAlignResult al = AlignRmsOverEta(sm, a1, a2, mo.rm_align);
-          if (al.ok) {
-            c.reflection = al.corrs;
-            SolverReport seeded = SolveSeededByRotation(c, seed.R21, seed.inliers, o.solver);
-            rr.seed_note = "two-step: " + rep.message;
-            if (seeded.eta_resolved) {
-              rep = std::move(seeded);
-              m.corrs = std::move(c);
-              m.rm_px1 = al.px1;
-              m.rm_px2 = al.px2;
-              rr.strategy = "rotation-seeded";
-              rr.reflection_matches = static_cast<int>(m.corrs.reflection.size());
-            } else {
-              rr.seed_note += "; rotation-seeded: " + seeded.message;
-            }
-          } else {
-            rr.seed_note = "two-step: " + rep.message + "; rotation-seeded: the RMs share no plausible eta";
-          }
-        }
-      }
-      rr.ok = rep.eta_resolved;
-      rr.message = rep.message;
-      if (rr.ok) {
-        rr.R21 = rep.R21;
-        rr.g1 = rep.g1;
-        rr.g2 = rep.g2;
-        for (char c : rep.pixel_normal_inliers) rr.pixel_inliers += c ? 1 : 0;
-        for (char c : rep.reflection_inliers) rr.reflection_inliers += c ? 1 : 0;
-      }
-    } else {
-      nr = rr.pixel_matches >= 2 ? SolveNoRm(m.corrs, o.solver.step1) : NoRmResult{};
-      rr.ok = nr.ok;
-      rr.message = nr.ok ? "" : "the w/o-RM solver found no rotation from " + std::to_string(rr.pixel_matches) + " pixel + 3D matches";
-      rr.R21 = nr.R21;
-      rr.pixel_inliers = nr.num_inliers;
-      rr.strategy = "no-rm";
-    }
+    SolveRound(o, mo, &m, &rr, &rep, &nr);
     rr.time_solve_s = Since(t);
     if (rr.ok && have_prev) rr.change_deg = RotationErrorDeg(rr.R21, prev_R);
     if (rr.ok && o.use_rm && !round0_rm1.empty()) {
@@ -453,11 +465,10 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     res.kept_round = round;
     prev_R = rr.R21;
     have_prev = true;
-    if (best_rm && (kept.round < 0 || rr.round0_rm_score > kept.score)) {
-      kept = Kept{round, rr.round0_rm_score, res.match, res.report, c1, c2, total1, total2, res.R21};
-    }
+    if (best_rm && (!best || rr.round0_rm_score > best->score))
+      best = Answer{false, round, rr.round0_rm_score, res.match, res.report, c1, c2, total1, total2, res.R21};
   }
-  std::string kept_note;
+  const double best_round_score = best ? best->score : -1.0;
   if (o.rm_search_candidate && best_rm && !round0_rm1.empty()) {  // the RM search competes with the rounds
     say("RM search: the rotation from round 0's RMs alone");
     const auto t_search = std::chrono::steady_clock::now();
@@ -467,37 +478,34 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     const EstimateResult::RmSearchCandidate& cand = res.rm_search;
     res.time_joint_s += Since(t_search);
     std::snprintf(line, sizeof line, "RM search: %s, score on round 0's RMs %.4f (best round %.4f), %.2f s",
-                  cand.ok ? "solved" : cand.message.c_str(), cand.round0_rm_score, kept.score, Since(t_search));
+                  cand.ok ? "solved" : cand.message.c_str(), cand.round0_rm_score, best_round_score, Since(t_search));
     say(line);
-    if (cand.ok && cand.round0_rm_score > -1.0 && (kept.round < 0 || cand.round0_rm_score > kept.score)) {
+    if (cand.ok && cand.round0_rm_score > -1.0 && (!best || cand.round0_rm_score > best->score)) {
       res.rm_search.kept = true;
-      std::snprintf(line, sizeof line, "the RM search's pose is kept: it scores best on round 0's RMs (%.4f against %.4f)",
-                    cand.round0_rm_score, kept.score);
-      kept_note = line;
-      say(kept_note);
-      res.ok = true;
-      res.kept_round = -1;
-      res.R21 = cand.R21;
-      res.match = std::move(round0_match);
-      res.report = SolverReport{};  // GBRs identity, no inliers, no translation
-      res.no_rm = NoRmResult{};
-      c1 = input1;
-      c2 = input2;
-      total1 = total2 = Gbr{};
+      best = Answer{true, -1, cand.round0_rm_score, std::move(round0_match), SolverReport{}, input1, input2, Gbr{}, Gbr{}, cand.R21};
     }
   }
-  if (!res.rm_search.kept && best_rm && kept.round >= 0 && kept.round != res.kept_round) {
-    std::snprintf(line, sizeof line, "round %d's pose is kept: it scores best on round 0's RMs (%.4f)", kept.round, kept.score);
+  // The best-rm answer replaces the last round's when it is another.
+  std::string kept_note;
+  if (best && (best->from_search || best->round != res.kept_round)) {
+    if (best->from_search) {
+      std::snprintf(line, sizeof line, "the RM search's pose is kept: it scores best on round 0's RMs (%.4f against %.4f)",
+                    best->score, best_round_score);
+    } else {
+      std::snprintf(line, sizeof line, "round %d's pose is kept: it scores best on round 0's RMs (%.4f)", best->round, best->score);
+    }
     kept_note = line;
     say(kept_note);
-    res.kept_round = kept.round;
-    res.match = std::move(kept.match);
-    res.report = std::move(kept.report);
-    c1 = std::move(kept.c1);
-    c2 = std::move(kept.c2);
-    total1 = kept.total1;
-    total2 = kept.total2;
-    res.R21 = kept.R21;
+    res.ok = true;
+    res.kept_round = best->round;
+    res.match = std::move(best->match);
+    res.report = std::move(best->report);  // the RM search's: GBRs identity, no inliers, no translation
+    if (best->from_search) res.no_rm = NoRmResult{};
+    c1 = std::move(best->c1);
+    c2 = std::move(best->c2);
+    total1 = best->total1;
+    total2 = best->total2;
+    res.R21 = best->R21;
   }
   if (!res.ok) {
     res.message = res.rounds.empty() ? "no round ran" : res.rounds.front().message;

@@ -95,11 +95,13 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
       PairsBenchRow row;
       row.pair = name;
       row.method = method;
+      row.gt_R21 = gt;
       const auto t0 = std::chrono::steady_clock::now();
       try {
         if (method == "identity") {  // reference: R21 = I (the error is the true rotation angle)
           row.ok = true;
           row.error_deg = RotationErrorDeg(Mat3::Identity(), gt);
+          row.R21 = Mat3::Identity();
           row.time_s = Since(t0);
         } else if (method == "rm-search") {  // the rotation from the two RMs alone (opt-in)
           RmRotationSearchOptions search = o.rm_search;
@@ -109,6 +111,7 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           row.ok = r.ok;
           row.message = r.message;
           if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
+          row.R21 = r.R21;
           row.time_s = Since(t0);
         } else if (method == "colmap" || method == "sift" || method == "ortho-sfm") {
           BaselineOptions b = o.baseline;
@@ -121,6 +124,7 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           row.matches = r.matches;
           row.inliers = r.inliers;
           if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
+          row.R21 = r.R21;
           row.time_s = Since(t0);
         } else {
           EstimateOptions e = pair_options;
@@ -132,6 +136,7 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           row.ok = r.ok;
           row.message = r.ok ? "" : r.message;
           if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
+          row.R21 = r.R21;
           row.silhouette_mismatch = r.silhouette_mismatch;
           row.kept_round = r.kept_round;
           row.rm_search_kept = r.rm_search.kept;

@@ -54,6 +54,8 @@ struct PairsBenchRow {
   bool rm_search_kept = false;           // estimate methods: the RM search candidate's pose is the answer
   double rm_search_error_deg = -1.0;     // estimate methods: the RM search candidate's error (-1: not run or failed)
   double silhouette_mismatch = -1.0;     // estimate methods: the final pose's silhouette check (-1: not run)
+  Mat3 R21 = Mat3::Identity();           // the answer (when ok)
+  Mat3 gt_R21 = Mat3::Identity();        // gt.json's
 };
 
 struct PairsBenchSummary {
