@@ -11,7 +11,7 @@
 #     --from-blender`, assets from $ASSETS) with the mesh scaled along view 1's axis by
 #     lambda in {0.69, 0.83, 1.0, 1.2, 1.44} (data/flatness/l<lambda>/), full against no-rm
 #     -> docs/results/pairs/flatness_<lambda>/ and docs/results/pairs/flatness.txt.
-# Existing result files are replaced; rendered pairs are reused if present.
+# Existing result files are replaced; rendered pairs are reused if present. FLATNESS=0 skips part 3.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DEV=${DEV:-../shared/pairs/dev}
@@ -28,6 +28,10 @@ $B --pairs "$DEV" --method all --out "$OUT/dev" --outputs-dir runs/pairs_dev 2> 
 echo "== test: $TEST (first $TEST_PAIRS pairs)"
 $B --pairs "$TEST" --max-pairs "$TEST_PAIRS" --method all --out "$OUT/test" 2> "$OUT/test.log"
 
+if [ "${FLATNESS:-1}" = 0 ]; then
+  echo "== flatness study skipped (FLATNESS=0)"
+  exit 0
+fi
 echo "== flatness study"
 : > "$OUT/flatness.txt"
 for L in 0.69 0.83 1.0 1.2 1.44; do
