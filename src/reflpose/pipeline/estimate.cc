@@ -274,9 +274,7 @@ void SolveRound(const EstimateOptions& o, const MatchPipelineOptions& mo, MatchR
       if (seed.ok) {
         Correspondences c = m->corrs;
         const Step1Model sm = Step1ModelFromRotation(seed.R21, c, seed.inliers);
-        const RmGrid& a1 = m->rm1;
-        const RmGrid& a2 = m->rm2;
-        const RmAlignResult al = AlignRmsOverEta(sm, a1, a2, mo.rm_align);
+        const RmAlignResult al = AlignRmsOverEta(sm, m->rm1, m->rm2, mo.rm_align);
         if (al.ok) {
           c.reflection = al.corrs;
           SolverReport seeded = SolveSeededByRotation(c, seed.R21, seed.inliers, o.solver);
@@ -357,8 +355,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
   // or (EstimateOptions::rm_search_candidate) the RM search's.
   RmGrid round0_rm1, round0_rm2;
   struct Answer {
-    bool from_search = false;  // the RM search's pose (round -1): GBRs identity, round 0's matches
-    int round = -1;
+    int round = -1;            // -1: the RM search's pose (GBRs identity, round 0's matches)
     double score = -1.0;       // EstimateRound::round0_rm_score of the pose
     MatchResult match;
     SolverReport report;
@@ -466,7 +463,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     prev_R = rr.R21;
     have_prev = true;
     if (best_rm && (!best || rr.round0_rm_score > best->score))
-      best = Answer{false, round, rr.round0_rm_score, res.match, res.report, c1, c2, total1, total2, res.R21};
+      best = Answer{round, rr.round0_rm_score, res.match, res.report, c1, c2, total1, total2, res.R21};
   }
   const double best_round_score = best ? best->score : -1.0;
   if (o.rm_search_candidate && best_rm && !round0_rm1.empty()) {  // the RM search competes with the rounds
@@ -482,13 +479,14 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     say(line);
     if (cand.ok && cand.round0_rm_score > -1.0 && (!best || cand.round0_rm_score > best->score)) {
       res.rm_search.kept = true;
-      best = Answer{true, -1, cand.round0_rm_score, std::move(round0_match), SolverReport{}, input1, input2, Gbr{}, Gbr{}, cand.R21};
+      best = Answer{-1, cand.round0_rm_score, std::move(round0_match), SolverReport{}, input1, input2, Gbr{}, Gbr{}, cand.R21};
     }
   }
   // The best-rm answer replaces the last round's when it is another.
   std::string kept_note;
-  if (best && (best->from_search || best->round != res.kept_round)) {
-    if (best->from_search) {
+  if (best && (best->round < 0 || best->round != res.kept_round)) {
+    const bool from_search = best->round < 0;
+    if (from_search) {
       std::snprintf(line, sizeof line, "the RM search's pose is kept: it scores best on round 0's RMs (%.4f against %.4f)",
                     best->score, best_round_score);
     } else {
@@ -500,7 +498,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     res.kept_round = best->round;
     res.match = std::move(best->match);
     res.report = std::move(best->report);  // the RM search's: GBRs identity, no inliers, no translation
-    if (best->from_search) res.no_rm = NoRmResult{};
+    if (from_search) res.no_rm = NoRmResult{};
     c1 = std::move(best->c1);
     c2 = std::move(best->c2);
     total1 = best->total1;
