@@ -11,7 +11,8 @@
 #     --from-blender`, assets from $ASSETS) with the mesh scaled along view 1's axis by
 #     lambda in {0.69, 0.83, 1.0, 1.2, 1.44} (data/flatness/l<lambda>/), full against no-rm
 #     -> docs/results/pairs/flatness_<lambda>/ and docs/results/pairs/flatness.txt.
-# Existing result files are replaced; rendered pairs are reused if present. FLATNESS=0 skips part 3.
+# Existing result files are replaced; rendered pairs are reused if present. PARTS (default
+# dev,test,flatness) picks the parts to run, e.g. PARTS=dev,test or PARTS=flatness.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 DEV=${DEV:-../shared/pairs/dev}
@@ -22,14 +23,20 @@ OUT=docs/results/pairs
 BIN=${BIN:-build/reflpose}
 mkdir -p "$OUT"
 B="$BIN bench pairs --threads 2 --force"
+PARTS=${PARTS:-dev,test,flatness}
+part() { [[ ",$PARTS," == *",$1,"* ]]; }
 
-echo "== dev: $DEV"
-$B --pairs "$DEV" --method all --out "$OUT/dev" --outputs-dir runs/pairs_dev 2> "$OUT/dev.log"
-echo "== test: $TEST (first $TEST_PAIRS pairs)"
-$B --pairs "$TEST" --max-pairs "$TEST_PAIRS" --method all --out "$OUT/test" 2> "$OUT/test.log"
+if part dev; then
+  echo "== dev: $DEV"
+  $B --pairs "$DEV" --method all --out "$OUT/dev" --outputs-dir runs/pairs_dev 2> "$OUT/dev.log"
+fi
+if part test; then
+  echo "== test: $TEST (first $TEST_PAIRS pairs)"
+  $B --pairs "$TEST" --max-pairs "$TEST_PAIRS" --method all --out "$OUT/test" 2> "$OUT/test.log"
+fi
 
-if [ "${FLATNESS:-1}" = 0 ]; then
-  echo "== flatness study skipped (FLATNESS=0)"
+if ! part flatness; then
+  echo "== flatness study skipped (PARTS=$PARTS)"
   exit 0
 fi
 echo "== flatness study"
