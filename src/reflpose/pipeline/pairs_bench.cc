@@ -100,7 +100,6 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
       try {
         if (method == "identity") {  // reference: R21 = I (the error is the true rotation angle)
           row.ok = true;
-          row.error_deg = RotationErrorDeg(Mat3::Identity(), gt);
           row.R21 = Mat3::Identity();
           row.time_s = Since(t0);
         } else if (method == "rm-search") {  // the rotation from the two RMs alone (opt-in)
@@ -110,7 +109,6 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           row.silhouette_mismatch = r.silhouette_mismatch;
           row.ok = r.ok;
           row.message = r.message;
-          if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
           row.R21 = r.R21;
           row.time_s = Since(t0);
         } else if (method == "colmap" || method == "sift" || method == "ortho-sfm") {
@@ -123,7 +121,6 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           row.message = r.message;
           row.matches = r.matches;
           row.inliers = r.inliers;
-          if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
           row.R21 = r.R21;
           row.time_s = Since(t0);
         } else {
@@ -135,7 +132,6 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
           row.time_s = Since(t0);
           row.ok = r.ok;
           row.message = r.ok ? "" : r.message;
-          if (r.ok) row.error_deg = RotationErrorDeg(r.R21, gt);
           row.R21 = r.R21;
           row.silhouette_mismatch = r.silhouette_mismatch;
           row.kept_round = r.kept_round;
@@ -164,6 +160,7 @@ std::vector<PairsBenchRow> RunPairsBench(const std::string& dir, const PairsBenc
         row.message = ex.what();
         row.time_s = Since(t0);
       }
+      if (row.ok) row.error_deg = RotationErrorDeg(row.R21, row.gt_R21);  // every method's error, in one place
       rows.push_back(row);
       if (progress) progress(rows.back(), static_cast<int>(rows.size()), total);
     }
