@@ -142,6 +142,8 @@ void RegisterTrainSfs(CLI::App* train) {
   sub->add_option("--lr", a->o.learning_rate, "Adam learning rate")->capture_default_str();
   sub->add_option("--rm-weight", a->o.rm_weight, "weight of the RM loss")->capture_default_str();
   sub->add_option("--iterations", a->o.iterations, "unrolled RM / normal alternations")->capture_default_str();
+  sub->add_option("--refine-widths", a->o.refine_widths, "a new model's refinement UNet widths (recorded in the model)")->delimiter(',')->capture_default_str();
+  sub->add_flag("--residual-input", a->o.residual_input, "a new model's normal network corrects its input normals instead of the attended cell normal (recorded in the model)");
   sub->add_option("--gbr-loss", a->o.gbr_loss_weight,
                   "weight of the GBR-invariant normal loss (1 - cos after each view's best GBR fit), 0..1")
       ->capture_default_str();

@@ -40,8 +40,10 @@ torch::Tensor NormalsOfAb(const torch::Tensor& a, const torch::Tensor& b) {
 std::string SfsNetOptions::Check() const {
   if (rm_size < 16 || rm_size % 8 != 0) return "rm_size must be >= 16 and divisible by 8";
   if (cells < 2 || rm_size % cells != 0) return "cells must be >= 2 and divide rm_size";
-  if (widths.size() < 2) return "need at least two UNet levels";
+  if (widths.size() < 2 || refine_widths.size() < 2) return "need at least two UNet levels";
   for (int w : widths)
+    if (w < 1) return "UNet widths must be >= 1";
+  for (int w : refine_widths)
     if (w < 1) return "UNet widths must be >= 1";
   if (key_dim < 1 || value_dim < 1 || context_dim < 1) return "attention dimensions must be >= 1";
   if (iterations < 1) return "iterations must be >= 1";
@@ -139,7 +141,7 @@ NormalNetImpl::NormalNetImpl(const SfsNetOptions& o) : o_(o) {
   key_ = register_module("key", torch::nn::Conv2d(torch::nn::Conv2dOptions(32, o.key_dim, 1)));
   value_ = register_module("value", torch::nn::Conv2d(torch::nn::Conv2dOptions(32, o.value_dim, 1)));
   const int in_refine = o.context_dim + o.value_dim + 3 + 3 + 1;
-  refine_ = register_module("refine", UNet(in_refine, 3, std::vector<int>{32, 64}));
+  refine_ = register_module("refine", UNet(in_refine, 3, o.refine_widths));
   disk_ = register_buffer("disk", ReflectionDiskChannels(o.rm_size));
   // Cell centres of the cells x cells attention grid; cells whose centre is off the disk
   // are never attended.
@@ -166,7 +168,7 @@ torch::Tensor NormalNetImpl::forward(const torch::Tensor& log_image, const torch
   torch::Tensor att = torch::softmax(logits, 2);                              // B x HW x C
   torch::Tensor looked = torch::matmul(vals, att.transpose(1, 2)).reshape({B, o_.value_dim + 3, H, W});
   torch::Tensor looked_n = looked.narrow(1, o_.value_dim, 3);
-  torch::Tensor x = refine_->forward(torch::cat({ctx, looked, normals, mask}, 1)) + looked_n;
+  torch::Tensor x = refine_->forward(torch::cat({ctx, looked, normals, mask}, 1)) + (o_.residual_input ? normals : looked_n);
   torch::Tensor n = torch::stack({x.select(1, 0), x.select(1, 1), -F::softplus(-x.select(1, 2)) - 1e-3}, 1);
   n = F::normalize(n, F::NormalizeFuncOptions().dim(1).eps(1e-8));
   return n * (mask > 0.5).to(torch::kFloat);
@@ -208,6 +210,8 @@ void SaveSfsNet(SfsNet& net, const std::string& path) {
   nlohmann::json j = {{"kind", "sfs"},         {"rm_size", o.rm_size},     {"cells", o.cells},
                       {"widths", o.widths},    {"key_dim", o.key_dim},     {"value_dim", o.value_dim},
                       {"context_dim", o.context_dim}, {"iterations", o.iterations}};
+  if (o.residual_input) j["residual_input"] = true;  // absent in the models trained before it
+  if (o.refine_widths != SfsNetOptions().refine_widths) j["refine_widths"] = o.refine_widths;
   std::ofstream(path + ".json") << j.dump(1) << "\n";
 }
 
@@ -222,6 +226,8 @@ SfsNet LoadSfsNet(const std::string& path) {
     o.value_dim = j.at("value_dim");
     o.context_dim = j.at("context_dim");
     o.iterations = j.at("iterations");
+    o.residual_input = j.value("residual_input", false);
+    if (j.contains("refine_widths")) o.refine_widths = j.at("refine_widths").get<std::vector<int>>();
     return o;
   });
 }

@@ -27,6 +27,9 @@ struct SfsNetOptions {
   int value_dim = 16;                        // attention value features (plus the cell normal)
   int context_dim = 16;                      // per-pixel context features beside the query
   int iterations = 2;                        // RM / normal alternations (training and default inference)
+  std::vector<int> refine_widths = {32, 64};  // widths of the normal network's refinement UNet
+  bool residual_input = false;               // the normal network corrects its input normals (true) or
+                                             // the attended cell normal (false, the committed models)
   std::string Check() const;
 };
 

@@ -184,6 +184,75 @@ TEST(SfsNet, SaveLoadRoundTripAndBadFiles) {
   fs::remove(p + ".json");
 }
 
+TEST(SfsNet, ResidualInputCorrectsTheInputNormalsAndIsRecorded) {
+  torch::manual_seed(3);
+  SfsNetOptions o;
+  o.residual_input = true;
+  SfsNet net(o);
+  net->eval();
+  torch::NoGradGuard ng;
+  // With the refinement's head at zero the normal network returns its input normals (through
+  // the n_z < 0 map of its output), not the attended cell normal.
+  for (auto& p : net->named_parameters())
+    if (p.key().find("normal.refine.head") == 0) p.value().zero_();
+  const int64_t S = 32;
+  torch::Tensor mask = torch::zeros({1, 1, S, S});
+  mask.narrow(2, 4, 24).narrow(3, 4, 24).fill_(1.0);
+  torch::Tensor n0 = torch::stack({torch::full({S, S}, 0.6), torch::full({S, S}, -0.3), torch::full({S, S}, -0.74)}).unsqueeze(0);
+  n0 = n0 / n0.norm(2, 1, true) * mask;
+  const torch::Tensor out = net->forward(torch::rand({1, 3, S, S}), mask, n0, 1).normals.back();
+  torch::Tensor want = torch::stack({n0.select(1, 0), n0.select(1, 1), -torch::softplus(-n0.select(1, 2)) - 1e-3}, 1);
+  want = want / want.norm(2, 1, true).clamp_min(1e-8) * mask;
+  EXPECT_LT((out - want).abs().max().item<float>(), 1e-5);
+  SfsNetOptions plain;  // the same weights without the option: the attended cell normal instead
+  SfsNet other(plain);
+  other->eval();
+  auto src = net->named_parameters();
+  for (auto& p : other->named_parameters()) p.value().copy_(src[p.key()]);
+  for (auto& b : other->named_buffers()) b.value().copy_(net->named_buffers()[b.key()]);
+  EXPECT_GT((other->forward(torch::rand({1, 3, S, S}), mask, n0, 1).normals.back() - want).abs().max().item<float>(), 0.05);
+  // The sidecar records it; a model without the key loads as before.
+  const std::string p = TempPath("residual") + ".pt";
+  SaveSfsNet(net, p);
+  EXPECT_TRUE(LoadSfsNet(p)->options().residual_input);
+  SaveSfsNet(other, p);
+  EXPECT_FALSE(LoadSfsNet(p)->options().residual_input);
+  fs::remove(p);
+  fs::remove(p + ".json");
+}
+
+TEST(SfsTraining, AResumedCheckpointKeepsItsArchitecture) {
+  const std::vector<SfsView> train = {SphereView(32, 0.2), SphereView(32, 0.5)};
+  SfsTrainOptions o;
+  o.steps = 1;
+  o.batch = 2;
+  o.threads = 1;
+  o.val_every = 0;
+  o.residual_input = true;
+  const std::string ck = TempPath("ck_arch"), m = TempPath("arch") + ".pt";
+  fs::remove_all(ck);
+  o.checkpoint_dir = ck;
+  auto quiet = [](const std::string&) {};
+  TrainSfsNet(train, {}, o, m, quiet);
+  EXPECT_TRUE(LoadSfsNet(m)->options().residual_input);
+  o.steps = 2;
+  o.residual_input = false;
+  EXPECT_THROW(TrainSfsNet(train, {}, o, m, quiet), std::runtime_error);
+  o.residual_input = true;
+  o.refine_widths = {16, 32};
+  EXPECT_THROW(TrainSfsNet(train, {}, o, m, quiet), std::runtime_error);
+  o.refine_widths = SfsNetOptions().refine_widths;
+  EXPECT_EQ(TrainSfsNet(train, {}, o, m, quiet).steps_done, 2);
+  // A new model with narrower refinement widths records them.
+  fs::remove_all(ck);
+  o.refine_widths = {16, 32};
+  TrainSfsNet(train, {}, o, m, quiet);
+  EXPECT_EQ(LoadSfsNet(m)->options().refine_widths, (std::vector<int>{16, 32}));
+  fs::remove(m);
+  fs::remove(m + ".json");
+  fs::remove_all(ck);
+}
+
 TEST(SfsTraining, DeterministicUnderASeedAndResumable) {
   const std::vector<SfsView> train = {SphereView(32, 0.2), SphereView(32, 0.5)}, val = {SphereView(32, 0.3)};
   SfsTrainOptions o;

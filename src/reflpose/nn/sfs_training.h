@@ -42,6 +42,8 @@ struct SfsTrainOptions {
   double gbr_loss_weight = 0.0;  // weight w of the GBR-invariant normal loss: (1 - w) (1 - cos) +
                                  // w (1 - cos after the view's best linear GBR fit); 0 = plain
   int iterations = 2;            // unrolled RM / normal alternations
+  bool residual_input = false;   // SfsNetOptions::residual_input of a new model
+  std::vector<int> refine_widths = {32, 64};  // SfsNetOptions::refine_widths of a new model
   bool flips = true;             // flip augmentation
   double teacher_rm_prob = 0.0;  // per view and iteration: the normal network sees the ground-truth RM
                                  // instead of the RM network's (teacher forcing of the RM lookup)

@@ -323,6 +323,137 @@ RmRotationSearchResult RmRotationFromImages(const Image& image1_in, const Image&
   return SearchRmRotation(rm1, rm2, o.matcher.rm_align, search);
 }
 
+namespace {
+
+// The answer EstimatePose keeps under keep_round "best-rm": the pose that scores best on round 0's
+// RMs so far, a round's or (EstimateOptions::rm_search_candidate) the RM search's.
+struct Answer {
+  int round = -1;            // -1: the RM search's pose (GBRs identity, round 0's matches)
+  double score = -1.0;       // EstimateRound::round0_rm_score of the pose
+  MatchResult match;
+  SolverReport report;
+  ViewInput c1, c2;          // the normals the pose goes with
+  Gbr total1, total2;
+  Mat3 R21 = Mat3::Identity();
+};
+
+// What the rounds carry from one to the next: the kept round's normals and their accumulated
+// undistortion.
+struct RoundState {
+  ViewInput c1, c2;
+  Gbr total1, total2;
+};
+
+std::string RoundName(int round) { return round == 0 ? "solve" : "joint refinement round " + std::to_string(round); }
+
+// Joint refinement, steps (a) and (b) of a round >= 1 (paper 3.6): both normal maps undistorted by
+// the kept round's GBRs (GBRs compose into *next1, *next2) and consolidated under its pose, then
+// each view's RM from both views' samples.
+void PrepareJointRound(const EstimateOptions& o, const MatchPipelineOptions& mo, const EstimateResult& res,
+                       const RoundState& st, ViewInput* n1, ViewInput* n2, Gbr* next1, Gbr* next2, RmGrid* rm1,
+                       RmGrid* rm2, EstimateRound* rr) {
+  auto t = std::chrono::steady_clock::now();
+  const std::vector<char>& inl = o.use_rm ? res.report.pixel_normal_inliers : res.no_rm.inliers;
+  if (o.use_rm) {  // (a) undistort with this round's input GBRs
+    UndistortMap(&n1->normals, n1->mask, res.report.g1);
+    UndistortMap(&n2->normals, n2->mask, res.report.g2);
+    *next1 = ComposeGbr(st.total1, res.report.g1);
+    *next2 = ComposeGbr(st.total2, res.report.g2);
+  }
+  rr->mean_consolidation_deg = ConsolidateNormals(&n1->normals, n1->mask, &n2->normals, n2->mask, res.match.px1,
+                                                  res.match.px2, inl, res.R21, o.consolidate_sigma_px);
+  rr->time_consolidate_s = Since(t);
+  t = std::chrono::steady_clock::now();
+  if (o.use_rm) {  // (b) both views' samples in each RM
+    EstimateTwoViewRms(n1->normals, n1->image, n1->mask, n2->normals, n2->image, n2->mask, res.R21, mo.rm, rm1, rm2);
+  } else {
+    *rm1 = EstimateRm(n1->normals, n1->image, n1->mask, mo.rm);
+    *rm2 = EstimateRm(n2->normals, n2->image, n2->mask, mo.rm);
+  }
+  rr->time_rm_s = Since(t);
+}
+
+// The progress line of a finished round.
+std::string RoundLine(const EstimateRound& rr, double round_s) {
+  char line[320];
+  if (rr.ok) {
+    const EulerZXZ e = RotationToEulerZXZ(rr.R21);
+    std::snprintf(line, sizeof line,
+                  "%s (%s): %d pixel+3D matches (%d inliers), %d reflection (%d inliers), euler zxz (%.1f, %.1f, %.1f) deg, change %.2f deg, %.2f s",
+                  RoundName(rr.round).c_str(), rr.strategy.c_str(), rr.pixel_matches, rr.pixel_inliers,
+                  rr.reflection_matches, rr.reflection_inliers, RadToDeg(e.phi), RadToDeg(e.eta), RadToDeg(e.theta),
+                  rr.change_deg, round_s);
+  } else {
+    std::snprintf(line, sizeof line, "%s failed: %s", RoundName(rr.round).c_str(), rr.message.c_str());
+  }
+  return line;
+}
+
+// The best-rm answer in place of the last round's: returns the note that says so.
+std::string AdoptAnswer(Answer&& best, double best_round_score, EstimateResult* res, RoundState* st) {
+  char line[256];
+  const bool from_search = best.round < 0;
+  if (from_search) {
+    std::snprintf(line, sizeof line, "the RM search's pose is kept: it scores best on round 0's RMs (%.4f against %.4f)",
+                  best.score, best_round_score);
+  } else {
+    std::snprintf(line, sizeof line, "round %d's pose is kept: it scores best on round 0's RMs (%.4f)", best.round, best.score);
+  }
+  res->ok = true;
+  res->kept_round = best.round;
+  res->match = std::move(best.match);
+  res->report = std::move(best.report);  // the RM search's: GBRs identity, no inliers, no translation
+  if (from_search) res->no_rm = NoRmResult{};
+  st->c1 = std::move(best.c1);
+  st->c2 = std::move(best.c2);
+  st->total1 = best.total1;
+  st->total2 = best.total2;
+  res->R21 = best.R21;
+  return line;
+}
+
+// After the rounds: the message, the final GBRs and normals (undistorted by the last solve too),
+// their RMs and the silhouette check of the pose.
+void FinishEstimate(const EstimateOptions& o, const MatchPipelineOptions& mo, const Image& mask1, const Image& mask2,
+                    const std::string& kept_note, RoundState st, EstimateResult* res,
+                    const std::function<void(const std::string&)>& say) {
+  if (!res->ok) {
+    res->message = res->rounds.empty() ? "no round ran" : res->rounds.front().message;
+  } else if (!kept_note.empty()) {
+    res->message = kept_note;
+  } else if (res->rounds.back().ok == false) {
+    res->message = "joint refinement round " + std::to_string(res->rounds.back().round) + " failed (" +
+                   res->rounds.back().message + "); the pose of round " + std::to_string(res->rounds.back().round - 1) +
+                   " is kept";
+  }
+  if (res->ok && o.use_rm) {
+    res->g1 = ComposeGbr(st.total1, res->report.g1);
+    res->g2 = ComposeGbr(st.total2, res->report.g2);
+    UndistortMap(&st.c1.normals, st.c1.mask, res->report.g1);
+    UndistortMap(&st.c2.normals, st.c2.mask, res->report.g2);
+  }
+  res->normals1 = st.c1.normals;
+  res->normals2 = st.c2.normals;
+  if (res->ok && o.use_rm) {  // the final normals' two-view RMs
+    EstimateTwoViewRms(st.c1.normals, st.c1.image, st.c1.mask, st.c2.normals, st.c2.image, st.c2.mask, res->R21, mo.rm,
+                       &res->rm1, &res->rm2);
+  } else {  // one view's samples each
+    res->rm1 = EstimateRm(st.c1.normals, st.c1.image, st.c1.mask, mo.rm);
+    res->rm2 = EstimateRm(st.c2.normals, st.c2.image, st.c2.mask, mo.rm);
+  }
+  if (res->ok && !res->view1.crop.clipped && !res->view2.crop.clipped) {
+    const EulerZXZ e = RotationToEulerZXZ(res->R21);
+    res->silhouette_mismatch = WidthMismatch(MaskWidths(mask1), MaskWidths(mask2), e.phi, e.theta);
+    char line[240];
+    std::snprintf(line, sizeof line, "silhouette check: the masks' widths along the rotation axis differ by %.1f%%%s",
+                  100.0 * res->silhouette_mismatch,
+                  res->silhouette_mismatch > kSilhouetteMismatchWarning ? " (more than 2%: the pose is likely wrong)" : "");
+    say(line);
+  }
+}
+
+}  // namespace
+
 EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Image& image2_in, const Image& mask2,
                             const EstimateOptions& o, const std::function<void(const std::string&)>& progress) {
   auto say = [&](const std::string& s) {
@@ -337,75 +468,39 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     res.view2 = std::move(v.view2);
     res.time_single_view_s = v.time_s;
   }
-  char line[256];
-  auto t = std::chrono::steady_clock::now();
-
-  ViewInput c1{res.view1.input.image, res.view1.input.mask, res.view1.normals};
-  ViewInput c2{res.view2.input.image, res.view2.input.mask, res.view2.normals};
   MatchPipelineOptions mo = o.matcher;
   mo.threads = o.threads;
   mo.align_solver = o.solver;
   if (!o.use_rm) mo.rm_matcher = "none";
   mo.normal_extractor = FeatureExtractor::Load(mo.normal_model, o.threads);  // once for every round
 
-  Gbr total1, total2;  // accumulated undistortion of the network normals
-  Mat3 prev_R = Mat3::Identity();
-  bool have_prev = false;
-  // keep_round "best-rm": round 0's RMs, and the answer that scores best on them so far: a round's,
-  // or (EstimateOptions::rm_search_candidate) the RM search's.
-  RmGrid round0_rm1, round0_rm2;
-  struct Answer {
-    int round = -1;            // -1: the RM search's pose (GBRs identity, round 0's matches)
-    double score = -1.0;       // EstimateRound::round0_rm_score of the pose
-    MatchResult match;
-    SolverReport report;
-    ViewInput c1, c2;          // the normals the pose goes with
-    Gbr total1, total2;
-    Mat3 R21 = Mat3::Identity();
-  };
+  RoundState st;  // the kept round's normals, with the accumulated undistortion of the network normals
+  st.c1 = ViewInput{res.view1.input.image, res.view1.input.mask, res.view1.normals};
+  st.c2 = ViewInput{res.view2.input.image, res.view2.input.mask, res.view2.normals};
+  const ViewInput input1 = st.c1, input2 = st.c2;  // round 0's normals (the RM search's answer keeps them)
+  RmGrid round0_rm1, round0_rm2;                  // what keep_round "best-rm" scores every answer on
+  MatchResult round0_match;
   std::optional<Answer> best;
   const bool best_rm = o.keep_round == "best-rm" && o.use_rm;
-  const ViewInput input1 = c1, input2 = c2;  // round 0's normals (the RM search's answer keeps them)
-  MatchResult round0_match;
   for (int round = 0; round <= o.rounds; ++round) {
     EstimateRound rr;
     rr.round = round;
-    ViewInput n1 = c1, n2 = c2;  // this round's normals (kept only if the round succeeds)
-    Gbr next1 = total1, next2 = total2;
+    ViewInput n1 = st.c1, n2 = st.c2;  // this round's normals (kept only if the round succeeds)
+    Gbr next1 = st.total1, next2 = st.total2;
     RmGrid rm1, rm2;
     const auto t_round = std::chrono::steady_clock::now();
     if (round == 0) {
-      t = std::chrono::steady_clock::now();
+      const auto t = std::chrono::steady_clock::now();
       rm1 = EstimateRm(n1.normals, n1.image, n1.mask, mo.rm);
       rm2 = EstimateRm(n2.normals, n2.image, n2.mask, mo.rm);
       rr.time_rm_s = Since(t);
     } else {
-      std::snprintf(line, sizeof line, "joint refinement round %d/%d: consolidating the normal maps", round, o.rounds);
-      say(line);
-      t = std::chrono::steady_clock::now();
-      const std::vector<char>& inl = o.use_rm ? res.report.pixel_normal_inliers : res.no_rm.inliers;
-      if (o.use_rm) {  // (a) undistort with this round's input GBRs
-        UndistortMap(&n1.normals, n1.mask, res.report.g1);
-        UndistortMap(&n2.normals, n2.mask, res.report.g2);
-        next1 = ComposeGbr(total1, res.report.g1);
-        next2 = ComposeGbr(total2, res.report.g2);
-      }
-      rr.mean_consolidation_deg = ConsolidateNormals(&n1.normals, n1.mask, &n2.normals, n2.mask, res.match.px1, res.match.px2,
-                                                     inl, res.R21, o.consolidate_sigma_px);
-      rr.time_consolidate_s = Since(t);
-      t = std::chrono::steady_clock::now();
-      if (o.use_rm) {  // (b) both views' samples in each RM
-        EstimateTwoViewRms(n1.normals, n1.image, n1.mask, n2.normals, n2.image, n2.mask, res.R21, mo.rm, &rm1, &rm2);
-      } else {
-        rm1 = EstimateRm(n1.normals, n1.image, n1.mask, mo.rm);
-        rm2 = EstimateRm(n2.normals, n2.image, n2.mask, mo.rm);
-      }
-      rr.time_rm_s = Since(t);
+      say("joint refinement round " + std::to_string(round) + "/" + std::to_string(o.rounds) + ": consolidating the normal maps");
+      PrepareJointRound(o, mo, res, st, &n1, &n2, &next1, &next2, &rm1, &rm2, &rr);
     }
     // (c) match and solve.
-    std::snprintf(line, sizeof line, "%s: matching", round == 0 ? "matching" : ("joint refinement round " + std::to_string(round)).c_str());
-    say(line);
-    t = std::chrono::steady_clock::now();
+    say(round == 0 ? std::string("matching") : "joint refinement round " + std::to_string(round) + ": matching");
+    auto t = std::chrono::steady_clock::now();
     MatchResult m = MatchCropped(n1, res.view1.crop, std::move(rm1), n2, res.view2.crop, std::move(rm2), mo);
     rr.time_match_s = Since(t);
     if (round == 0 && o.use_rm) {
@@ -421,7 +516,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     NoRmResult nr;
     SolveRound(o, mo, &m, &rr, &rep, &nr);
     rr.time_solve_s = Since(t);
-    if (rr.ok && have_prev) rr.change_deg = RotationErrorDeg(rr.R21, prev_R);
+    if (rr.ok && res.ok) rr.change_deg = RotationErrorDeg(rr.R21, res.R21);  // against the previous round's pose
     if (rr.ok && o.use_rm && !round0_rm1.empty()) {
       rr.round0_rm_score = RmAlignmentScore(round0_rm1, round0_rm2, ComposeGbr(next1, rr.g1), rr.R21, ComposeGbr(next2, rr.g2),
                                             mo.rm_align);
@@ -433,37 +528,24 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     } else {
       res.time_joint_s += round_s;
     }
-    if (rr.ok) {
-      std::snprintf(line, sizeof line,
-                    "%s (%s): %d pixel+3D matches (%d inliers), %d reflection (%d inliers), euler zxz (%.1f, %.1f, %.1f) deg, change %.2f deg, %.2f s",
-                    round == 0 ? "solve" : ("joint refinement round " + std::to_string(round)).c_str(), rr.strategy.c_str(), rr.pixel_matches,
-                    rr.pixel_inliers, rr.reflection_matches, rr.reflection_inliers,
-                    RadToDeg(RotationToEulerZXZ(rr.R21).phi), RadToDeg(RotationToEulerZXZ(rr.R21).eta),
-                    RadToDeg(RotationToEulerZXZ(rr.R21).theta), rr.change_deg, round_s);
-    } else {
-      std::snprintf(line, sizeof line, "%s failed: %s", round == 0 ? "solve" : ("joint refinement round " + std::to_string(round)).c_str(),
-                    rr.message.c_str());
-    }
-    say(line);
+    say(RoundLine(rr, round_s));
     res.rounds.push_back(rr);
     if (!rr.ok) {  // keep the last round that solved (its matches are shown when none did)
       if (!res.ok) res.match = std::move(m);
       break;
     }
-    c1 = std::move(n1);
-    c2 = std::move(n2);
-    total1 = next1;
-    total2 = next2;
+    st.c1 = std::move(n1);
+    st.c2 = std::move(n2);
+    st.total1 = next1;
+    st.total2 = next2;
     res.match = std::move(m);
     res.report = std::move(rep);
     res.no_rm = std::move(nr);
     res.R21 = rr.R21;
     res.ok = true;
     res.kept_round = round;
-    prev_R = rr.R21;
-    have_prev = true;
     if (best_rm && (!best || rr.round0_rm_score > best->score))
-      best = Answer{round, rr.round0_rm_score, res.match, res.report, c1, c2, total1, total2, res.R21};
+      best = Answer{round, rr.round0_rm_score, res.match, res.report, st.c1, st.c2, st.total1, st.total2, res.R21};
   }
   const double best_round_score = best ? best->score : -1.0;
   if (o.rm_search_candidate && best_rm && !round0_rm1.empty()) {  // the RM search competes with the rounds
@@ -474,6 +556,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
                                         o.rm_search, mo.rm_align);
     const EstimateResult::RmSearchCandidate& cand = res.rm_search;
     res.time_joint_s += Since(t_search);
+    char line[256];
     std::snprintf(line, sizeof line, "RM search: %s, score on round 0's RMs %.4f (best round %.4f), %.2f s",
                   cand.ok ? "solved" : cand.message.c_str(), cand.round0_rm_score, best_round_score, Since(t_search));
     say(line);
@@ -482,63 +565,12 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
       best = Answer{-1, cand.round0_rm_score, std::move(round0_match), SolverReport{}, input1, input2, Gbr{}, Gbr{}, cand.R21};
     }
   }
-  // The best-rm answer replaces the last round's when it is another.
-  std::string kept_note;
+  std::string kept_note;  // the best-rm answer replaces the last round's when it is another
   if (best && (best->round < 0 || best->round != res.kept_round)) {
-    const bool from_search = best->round < 0;
-    if (from_search) {
-      std::snprintf(line, sizeof line, "the RM search's pose is kept: it scores best on round 0's RMs (%.4f against %.4f)",
-                    best->score, best_round_score);
-    } else {
-      std::snprintf(line, sizeof line, "round %d's pose is kept: it scores best on round 0's RMs (%.4f)", best->round, best->score);
-    }
-    kept_note = line;
+    kept_note = AdoptAnswer(std::move(*best), best_round_score, &res, &st);
     say(kept_note);
-    res.ok = true;
-    res.kept_round = best->round;
-    res.match = std::move(best->match);
-    res.report = std::move(best->report);  // the RM search's: GBRs identity, no inliers, no translation
-    if (from_search) res.no_rm = NoRmResult{};
-    c1 = std::move(best->c1);
-    c2 = std::move(best->c2);
-    total1 = best->total1;
-    total2 = best->total2;
-    res.R21 = best->R21;
   }
-  if (!res.ok) {
-    res.message = res.rounds.empty() ? "no round ran" : res.rounds.front().message;
-  } else if (!kept_note.empty()) {
-    res.message = kept_note;
-  } else if (res.rounds.back().ok == false) {
-    res.message = "joint refinement round " + std::to_string(res.rounds.back().round) + " failed (" + res.rounds.back().message +
-                  "); the pose of round " + std::to_string(res.rounds.back().round - 1) + " is kept";
-  }
-  if (res.ok && o.use_rm) {
-    res.g1 = ComposeGbr(total1, res.report.g1);
-    res.g2 = ComposeGbr(total2, res.report.g2);
-    // Final normals undistorted by the last solve too.
-    UndistortMap(&c1.normals, c1.mask, res.report.g1);
-    UndistortMap(&c2.normals, c2.mask, res.report.g2);
-  }
-  res.normals1 = c1.normals;
-  res.normals2 = c2.normals;
-  if (res.ok && o.use_rm) {  // the final normals' two-view RMs
-    EstimateTwoViewRms(c1.normals, c1.image, c1.mask, c2.normals, c2.image, c2.mask, res.R21, mo.rm, &res.rm1, &res.rm2);
-  } else {  // one view's samples each
-    res.rm1 = EstimateRm(c1.normals, c1.image, c1.mask, mo.rm);
-    res.rm2 = EstimateRm(c2.normals, c2.image, c2.mask, mo.rm);
-  }
-  if (res.ok && !res.view1.crop.clipped && !res.view2.crop.clipped) {
-    const EulerZXZ e = RotationToEulerZXZ(res.R21);
-    res.silhouette_mismatch = WidthMismatch(MaskWidths(mask1), MaskWidths(mask2), e.phi, e.theta);
-    if (progress) {
-      char line[240];
-      std::snprintf(line, sizeof line, "silhouette check: the masks' widths along the rotation axis differ by %.1f%%%s",
-                    100.0 * res.silhouette_mismatch,
-                    res.silhouette_mismatch > kSilhouetteMismatchWarning ? " (more than 2%: the pose is likely wrong)" : "");
-      progress(line);
-    }
-  }
+  FinishEstimate(o, mo, mask1, mask2, kept_note, std::move(st), &res, say);
   res.time_total_s = Since(t_total);
   return res;
 }
