@@ -186,18 +186,12 @@ SfsTrainReport TrainSfsNet(const std::vector<SfsView>& train, const std::vector<
   no.iterations = o.iterations;
   no.residual_input = o.residual_input;
   no.refine_widths = o.refine_widths;
-  if (!o.checkpoint_dir.empty()) {  // a resumed model keeps its architecture
-    std::ifstream side(o.checkpoint_dir + "/model.pt.json");
-    const nlohmann::json j = side ? nlohmann::json::parse(side, nullptr, false) : nlohmann::json();
-    if (j.is_object()) {
-      if (j.value("residual_input", false) != o.residual_input) {
-        throw std::runtime_error("checkpoint " + o.checkpoint_dir + " holds a model " +
-                                 (o.residual_input ? "without" : "with") + " --residual-input; pass the same flag to resume it");
-      }
-      const std::vector<int> rw = j.contains("refine_widths") ? j.at("refine_widths").get<std::vector<int>>() : SfsNetOptions().refine_widths;
-      if (rw != o.refine_widths) {
-        throw std::runtime_error("checkpoint " + o.checkpoint_dir + " holds a model with other --refine-widths; pass the same to resume it");
-      }
+  const std::string held_path = o.checkpoint_dir + "/model.pt";
+  if (!o.checkpoint_dir.empty() && std::filesystem::exists(held_path)) {  // a resumed model keeps its architecture
+    const SfsNetOptions held = LoadSfsNet(held_path)->options();
+    if (held.residual_input != no.residual_input || held.refine_widths != no.refine_widths) {
+      throw std::runtime_error("checkpoint " + o.checkpoint_dir +
+                               " holds a model with other --residual-input / --refine-widths; pass its own to resume it");
     }
   }
   SfsNet net(no);
