@@ -325,6 +325,13 @@ RmRotationSearchResult RmRotationFromImages(const Image& image1_in, const Image&
 
 namespace {
 
+// What the rounds carry from one to the next: the kept round's normals and their accumulated
+// undistortion.
+struct RoundState {
+  ViewInput c1, c2;
+  Gbr total1, total2;
+};
+
 // The answer EstimatePose keeps under keep_round "best-rm": the pose that scores best on round 0's
 // RMs so far, a round's or (EstimateOptions::rm_search_candidate) the RM search's.
 struct Answer {
@@ -332,16 +339,8 @@ struct Answer {
   double score = -1.0;       // EstimateRound::round0_rm_score of the pose
   MatchResult match;
   SolverReport report;
-  ViewInput c1, c2;          // the normals the pose goes with
-  Gbr total1, total2;
+  RoundState state;          // the normals the pose goes with
   Mat3 R21 = Mat3::Identity();
-};
-
-// What the rounds carry from one to the next: the kept round's normals and their accumulated
-// undistortion.
-struct RoundState {
-  ViewInput c1, c2;
-  Gbr total1, total2;
 };
 
 std::string RoundName(int round) { return round == 0 ? "solve" : "joint refinement round " + std::to_string(round); }
@@ -404,10 +403,7 @@ std::string AdoptAnswer(Answer&& best, double best_round_score, EstimateResult* 
   res->match = std::move(best.match);
   res->report = std::move(best.report);  // the RM search's: GBRs identity, no inliers, no translation
   if (from_search) res->no_rm = NoRmResult{};
-  st->c1 = std::move(best.c1);
-  st->c2 = std::move(best.c2);
-  st->total1 = best.total1;
-  st->total2 = best.total2;
+  *st = std::move(best.state);
   res->R21 = best.R21;
   return line;
 }
@@ -477,7 +473,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
   RoundState st;  // the kept round's normals, with the accumulated undistortion of the network normals
   st.c1 = ViewInput{res.view1.input.image, res.view1.input.mask, res.view1.normals};
   st.c2 = ViewInput{res.view2.input.image, res.view2.input.mask, res.view2.normals};
-  const ViewInput input1 = st.c1, input2 = st.c2;  // round 0's normals (the RM search's answer keeps them)
+  const RoundState round0 = st;                   // round 0's normals (the RM search's answer keeps them)
   RmGrid round0_rm1, round0_rm2;                  // what keep_round "best-rm" scores every answer on
   MatchResult round0_match;
   std::optional<Answer> best;
@@ -545,7 +541,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     res.ok = true;
     res.kept_round = round;
     if (best_rm && (!best || rr.round0_rm_score > best->score))
-      best = Answer{round, rr.round0_rm_score, res.match, res.report, st.c1, st.c2, st.total1, st.total2, res.R21};
+      best = Answer{round, rr.round0_rm_score, res.match, res.report, st, res.R21};
   }
   const double best_round_score = best ? best->score : -1.0;
   if (o.rm_search_candidate && best_rm && !round0_rm1.empty()) {  // the RM search competes with the rounds
@@ -562,7 +558,7 @@ EstimateResult EstimatePose(const Image& image1_in, const Image& mask1, const Im
     say(line);
     if (cand.ok && cand.round0_rm_score > -1.0 && (!best || cand.round0_rm_score > best->score)) {
       res.rm_search.kept = true;
-      best = Answer{-1, cand.round0_rm_score, std::move(round0_match), SolverReport{}, input1, input2, Gbr{}, Gbr{}, cand.R21};
+      best = Answer{-1, cand.round0_rm_score, std::move(round0_match), SolverReport{}, round0, cand.R21};
     }
   }
   std::string kept_note;  // the best-rm answer replaces the last round's when it is another
