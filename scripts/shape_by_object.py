@@ -10,11 +10,12 @@ from collections import defaultdict
 
 def kind(pair_dir):
     s = json.load(open(os.path.join(pair_dir, 'scene.json')))['shape']
+    opened = ' (open)' if 'openings' in s else ''
     if 'mesh' in s:
-        return os.path.splitext(os.path.basename(s['mesh']))[0]
+        return os.path.splitext(os.path.basename(s['mesh']))[0] + opened
     if 'compound' in s:
-        return 'compound'
-    return s['primitive']
+        return 'compound' + opened
+    return s['primitive'] + opened
 
 
 for f in sys.argv[1:]:
@@ -26,5 +27,5 @@ for f in sys.argv[1:]:
     for k in sorted(rows, key=lambda k: -len(rows[k])):
         r = rows[k]
         m = lambda m, e: sum(v[m][e] for v in r) / len(r)
-        print('  %-14s %3d views  %6.2f / %6.2f   (%6.2f / %6.2f)' % (k, len(r), m('network', 'raw_deg'), m('network', 'gbr_deg'),
+        print('  %-21s %3d views  %6.2f / %6.2f   (%6.2f / %6.2f)' % (k, len(r), m('network', 'raw_deg'), m('network', 'gbr_deg'),
                                                                    m('silhouette', 'raw_deg'), m('silhouette', 'gbr_deg')))

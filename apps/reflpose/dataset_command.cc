@@ -52,6 +52,7 @@ void RegisterDatasetCommand(CLI::App& app) {
   sub->add_option("--supersampling", a->supersampling, "samples per pixel per axis")->check(CLI::Range(1, 16))->capture_default_str();
   sub->add_option("--mesh-probability", a->o.mesh_probability, "share of scenes with a mesh (when the split has meshes)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   sub->add_option("--compound-probability", a->o.compound_probability, "share of the other scenes with a compound of 2-5 primitives instead of one (0 keeps earlier datasets' scenes)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  sub->add_option("--open-probability", a->o.open_probability, "share of scenes whose shape gets 1-3 openings cut into it (an open shell seen inside; 0 keeps earlier datasets' scenes)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   sub->add_flag("--force", a->o.force, "write into a non-empty directory that is not this dataset");
   sub->add_flag("--quiet", a->quiet, "no progress line");
   sub->callback([a]() { RunDataset(*a); });

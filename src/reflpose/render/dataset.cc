@@ -109,6 +109,7 @@ void DatasetOptions::Check() const {
     throw std::runtime_error("dataset relative rotation range must satisfy 0 <= min <= max <= 180");
   if (!(mesh_probability >= 0.0 && mesh_probability <= 1.0)) throw std::runtime_error("dataset mesh probability must be in [0, 1]");
   if (!(compound_probability >= 0.0 && compound_probability <= 1.0)) throw std::runtime_error("dataset compound probability must be in [0, 1]");
+  if (!(open_probability >= 0.0 && open_probability <= 1.0)) throw std::runtime_error("dataset open probability must be in [0, 1]");
   render.Check();
 }
 
@@ -139,6 +140,18 @@ json RandomSceneSpec(const DatasetOptions& o, const SplitAssets& a, int index) {
     shape["compound"] = parts;
   } else {
     shape = PrimitiveJson(RandomPrimitive(MixSeed(ps, 1), o.resolution >= 192 ? 128 : 96));
+  }
+  if (o.open_probability > 0.0) {
+    Rng orng(MixSeed(ps, 6), 19);
+    if (orng.Uniform() < o.open_probability) {
+      json ops = json::array();
+      const int n = 1 + orng.UniformInt(3);
+      for (int k = 0; k < n; ++k) {
+        const Vec3 d = orng.UnitVector();
+        ops.push_back({{"direction", {d.x(), d.y(), d.z()}}, {"radius", orng.Uniform(0.25, 0.8)}});
+      }
+      shape["openings"] = ops;
+    }
   }
   shape["rotation"] = MatrixToJson(rng.Rotation());
   if (rng.Uniform() < 0.25) {  // stretched variant (stays inside the unit sphere)
@@ -208,13 +221,14 @@ DatasetReport GenerateDataset(const DatasetOptions& o, const std::function<void(
         in >> meta;
         ours = meta.value("split", "") == o.split && meta.value("seed", uint64_t(0)) == o.seed &&
                meta.value("resolution", 0) == o.resolution && meta.value("mesh_probability", 0.5) == o.mesh_probability &&
-               meta.value("compound_probability", 0.0) == o.compound_probability;
+               meta.value("compound_probability", 0.0) == o.compound_probability &&
+               meta.value("open_probability", 0.0) == o.open_probability;
       } catch (...) {
       }
     }
     if (!ours)
       throw std::runtime_error("output directory '" + o.out_dir +
-                               "' is not empty and is not this dataset (same split, seed, res, mesh and compound probabilities); use --force to write into it");
+                               "' is not empty and is not this dataset (same split, seed, res, mesh, compound and open probabilities); use --force to write into it");
   }
   fs::create_directories(o.out_dir, ec);
   if (ec) throw std::runtime_error("cannot create output directory '" + o.out_dir + "': " + ec.message());
@@ -230,7 +244,8 @@ DatasetReport GenerateDataset(const DatasetOptions& o, const std::function<void(
     std::ofstream(o.out_dir + "/assets_" + o.split + ".json") << lists.dump(1) << "\n";
     json meta = {{"split", o.split},     {"seed", o.seed},       {"count", o.count},
                  {"resolution", o.resolution}, {"assets_dir", o.assets_dir},
-                 {"mesh_probability", o.mesh_probability}, {"compound_probability", o.compound_probability}};
+                 {"mesh_probability", o.mesh_probability}, {"compound_probability", o.compound_probability},
+                 {"open_probability", o.open_probability}};
     std::ofstream(meta_path) << meta.dump(1) << "\n";
   }
   AssetCache asset_cache;

@@ -42,6 +42,10 @@ struct DatasetOptions {
   // P(a compound of 2-5 primitives, RandomCompound) when no mesh is drawn. 0 (the default) draws
   // nothing more, so the scenes of earlier datasets stay the same.
   double compound_probability = 0.0;
+  // P(1-3 openings, radius 0.25-0.8, cut into the shape: an open shell whose inside shows), for
+  // any shape. Drawn from its own stream: 0 (the default) leaves earlier datasets' scenes as they
+  // were, and a dataset with openings has the same scenes otherwise.
+  double open_probability = 0.0;
   double file_env_probability = 0.6;     // P(environment file) when files exist, else procedural
   double min_relative_deg = 15.0;        // relative rotation angle range [deg]
   double max_relative_deg = 60.0;

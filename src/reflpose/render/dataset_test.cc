@@ -116,5 +116,30 @@ TEST(Dataset, CompoundShapesOnlyWhenAskedAndEarlierScenesUnchanged) {
   EXPECT_THROW(c.Check(), std::runtime_error);
 }
 
+TEST(Dataset, OpeningsOnlyWhenAskedAndTheSceneOtherwiseUnchanged) {
+  const SplitAssets none;
+  DatasetOptions o = SmallOptions("/unused");
+  DatasetOptions p = o;
+  p.open_probability = 1.0;
+  for (int i = 0; i < 20; ++i) {
+    const auto plain = RandomSceneSpec(o, none, i);
+    EXPECT_FALSE(plain["shape"].contains("openings"));
+    auto open = RandomSceneSpec(p, none, i);
+    ASSERT_TRUE(open["shape"].contains("openings")) << open["shape"].dump();
+    const nlohmann::json& ops = open["shape"]["openings"];
+    EXPECT_GE(ops.size(), 1u);
+    EXPECT_LE(ops.size(), 3u);
+    for (const nlohmann::json& op : ops) {
+      EXPECT_GE(op["radius"].get<double>(), 0.25);
+      EXPECT_LE(op["radius"].get<double>(), 0.8);
+    }
+    EXPECT_EQ(RandomSceneSpec(p, none, i), open);  // seeded by (seed, split, index)
+    open["shape"].erase("openings");
+    EXPECT_EQ(open, plain);  // its own random stream: everything else is the same scene
+  }
+  p.open_probability = -0.1;
+  EXPECT_THROW(p.Check(), std::runtime_error);
+}
+
 }  // namespace
 }  // namespace reflpose

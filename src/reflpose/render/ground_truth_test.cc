@@ -324,6 +324,46 @@ TEST(SceneSpec, CompoundShapeBuildsRendersAndRejectsBadParts) {
   EXPECT_NE(SpecError(s).find("cone"), std::string::npos) << SpecError(s);
 }
 
+TEST(SceneSpec, AnOpeningShowsTheShellsInsideWithFacingNormals) {
+  // R1 = identity: the camera looks along +z, so an opening in direction -z faces it.
+  json closed = GoodSpec();
+  closed["resolution"] = 48;
+  closed["shape"] = {{"primitive", "ellipsoid"}, {"size", {1.0, 1.0, 1.0}}, {"resolution", 48}};
+  json open = closed;
+  open["shape"]["openings"] = {{{"direction", {0.0, 0.0, -1.0}}, {"radius", 0.6}}};
+  const PairRender a = RenderPair(SceneFromSpec(closed, SpecContext{}));
+  const PairRender b = RenderPair(SceneFromSpec(open, SpecContext{}));
+  const int c = 24;
+  // Through the opening the ray meets the far wall from inside: about 2 units deeper.
+  EXPECT_NEAR(b.view1.depth.at(c, c, 0) - a.view1.depth.at(c, c, 0), 2.0, 0.1);
+  // Its shading normal is the flipped (inward) one, facing the camera like the closed front's.
+  EXPECT_LT(b.view1.normal.at(c, c, 2), -0.95f);
+  EXPECT_LT(a.view1.normal.at(c, c, 2), -0.95f);
+  // The silhouette stays the sphere's: the opening is inside it, the far wall covers it.
+  EXPECT_GT(b.view1.coverage.at(c, c, 0), 0.99f);
+  // An opening facing away changes nothing the camera sees in the middle.
+  json back = closed;
+  back["shape"]["openings"] = {{{"direction", {0.0, 0.0, 1.0}}, {"radius", 0.6}}};
+  const PairRender d = RenderPair(SceneFromSpec(back, SpecContext{}));
+  EXPECT_NEAR(d.view1.depth.at(c, c, 0), a.view1.depth.at(c, c, 0), 1e-6);
+  // The cut itself: the support point's neighbourhood goes, the rest stays.
+  PrimitiveOptions sphere;
+  sphere.size = Vec3::Ones();
+  TriangleMesh m = MakePrimitive(sphere);
+  const size_t n = m.triangles.size();
+  CutOpenings(&m, {{Vec3(0.0, 0.0, -1.0), 0.6}});
+  EXPECT_LT(m.triangles.size(), n);
+  EXPECT_GT(m.triangles.size(), n * 8 / 10);  // a cap of radius 0.6 on the unit sphere: ~9% of the area
+  EXPECT_THROW(CutOpenings(&m, {{Vec3::Zero(), 0.5}}), std::invalid_argument);
+  EXPECT_THROW(CutOpenings(&m, {{Vec3::UnitX(), 5.0}}), std::runtime_error);
+  open["shape"]["openings"] = {{{"direction", {0.0, 0.0, 0.0}}, {"radius", 0.6}}};
+  EXPECT_NE(SpecError(open).find("shape.openings[0].direction must be non-zero"), std::string::npos) << SpecError(open);
+  open["shape"]["openings"] = {{{"direction", {0.0, 0.0, 1.0}}, {"radius", 3.0}}};
+  EXPECT_NE(SpecError(open).find("remove every triangle"), std::string::npos) << SpecError(open);
+  open["shape"]["openings"] = 1;
+  EXPECT_NE(SpecError(open).find("shape.openings must be an array"), std::string::npos) << SpecError(open);
+}
+
 TEST(SceneSpec, ReadsRealAssetsFromDebianPackages) {
   const std::string hdr = "/usr/share/blender/datafiles/studiolights/world/forest.exr";
   const std::string obj = "/usr/share/glmark2/models/bunny.obj";

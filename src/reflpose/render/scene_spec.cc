@@ -275,6 +275,26 @@ std::shared_ptr<TriangleMesh> ShapeFromSpec(const json& s, const SpecContext& ct
   } else {
     Fail("shape needs \"mesh\" (path), \"primitive\" (ellipsoid, rounded_box, cylinder, torus) or \"compound\" (parts)");
   }
+  if (s.contains("openings")) {  // windows cut into the shape (in its own frame, before rotation)
+    const json& ops = s["openings"];
+    if (!ops.is_array()) Fail("shape.openings must be an array of {\"direction\": [x, y, z], \"radius\": r}");
+    std::vector<Opening> cuts;
+    for (size_t k = 0; k < ops.size(); ++k) {
+      const std::string what = "shape.openings[" + std::to_string(k) + "]";
+      if (!ops[k].is_object()) Fail(what + " must be an object");
+      Opening o;
+      o.direction = Vec(ops[k], "direction", o.direction, what);
+      o.radius = Num(ops[k], "radius", o.radius, what);
+      if (!(o.direction.norm() > 0)) Fail(what + ".direction must be non-zero");
+      if (!(o.radius > 0)) Fail(what + ".radius must be > 0");
+      cuts.push_back(o);
+    }
+    try {
+      CutOpenings(mesh.get(), cuts);
+    } catch (const std::exception& e) {
+      Fail(std::string("shape.openings: ") + e.what());
+    }
+  }
   if (s.contains("rotation")) mesh->ApplyLinear(RotationFromJson(s["rotation"], "shape.rotation"));
   if (s.contains("stretch")) {  // GBR-like stretched variants: per-axis scale in world axes
     const Vec3 st = Vec(s, "stretch", Vec3::Ones(), "shape");

@@ -88,4 +88,16 @@ TriangleMesh MakeCompound(const std::vector<CompoundPart>& parts);
 // primitive in a random orientation.
 std::vector<CompoundPart> RandomCompound(uint64_t seed, int resolution = 96);
 
+// A window cut into a surface: every triangle whose centroid lies within `radius` of the
+// mesh's support point in `direction` (the vertex farthest along it) is removed. Cutting
+// closed shapes open gives shells whose inside is seen through the opening (a car body seen
+// through its windows); the renderer shades back faces with the flipped normal.
+struct Opening {
+  Vec3 direction = Vec3::UnitZ();  // any non-zero vector (normalised)
+  double radius = 0.5;             // [world units; meshes and primitives fill the unit sphere]
+};
+// Removes the openings' triangles (vertices are kept). Throws std::invalid_argument on a zero
+// direction or radius <= 0, and std::runtime_error when no triangle would be left.
+void CutOpenings(TriangleMesh* mesh, const std::vector<Opening>& openings);
+
 }  // namespace reflpose

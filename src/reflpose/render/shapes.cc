@@ -319,4 +319,30 @@ std::vector<CompoundPart> RandomCompound(uint64_t seed, int resolution) {
   return parts;
 }
 
+void CutOpenings(TriangleMesh* mesh, const std::vector<Opening>& openings) {
+  if (openings.empty() || mesh->triangles.empty()) return;
+  std::vector<Vec3f> centres;
+  std::vector<float> r2;
+  for (const Opening& o : openings) {
+    if (!(o.direction.norm() > 0) || !o.direction.allFinite()) throw std::invalid_argument("an opening needs a non-zero direction");
+    if (!(o.radius > 0)) throw std::invalid_argument("an opening's radius must be > 0");
+    const Vec3f d = o.direction.normalized().cast<float>();
+    size_t best = 0;
+    for (size_t v = 1; v < mesh->positions.size(); ++v)
+      if (mesh->positions[v].dot(d) > mesh->positions[best].dot(d)) best = v;
+    centres.push_back(mesh->positions[best]);
+    r2.push_back(float(o.radius * o.radius));
+  }
+  std::vector<Vec3i> kept;
+  kept.reserve(mesh->triangles.size());
+  for (const Vec3i& t : mesh->triangles) {
+    const Vec3f c = (mesh->positions[t.x()] + mesh->positions[t.y()] + mesh->positions[t.z()]) / 3.0f;
+    bool cut = false;
+    for (size_t k = 0; k < centres.size() && !cut; ++k) cut = (c - centres[k]).squaredNorm() < r2[k];
+    if (!cut) kept.push_back(t);
+  }
+  if (kept.empty()) throw std::runtime_error("the openings remove every triangle of the shape");
+  mesh->triangles = std::move(kept);
+}
+
 }  // namespace reflpose
