@@ -796,7 +796,8 @@ void RegisterBenchCommand(CLI::App& app) {
   auto m = std::make_shared<BenchMatchArgs>();
   CLI::App* ms = bench->add_subcommand("match", "Match precision (normal maps and RMs) and match->solve rotation error on rendered pairs (random GBR + noise on GT normals)");
   ms->add_option("--pairs", m->pairs, "directory of pair directories (reflpose dataset output)")->required();
-  ms->add_option("--model", m->model, "normal-map feature extractor (.pt)")->required();
+  m->model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";  // match's default
+  ms->add_option("--model", m->model, "normal-map feature extractor (.pt)")->capture_default_str();
   ms->add_option("--rm-matcher", m->rm_matcher, "reflection matches: align (photometric eta sweep after step 1), sift, learned (--model-rmap) or none")
       ->check(CLI::IsMember({"align", "sift", "learned", "none"}))->capture_default_str();
   ms->add_option("--align-score", m->align_score, "--rm-matcher align: absdiff (1 - RMS log difference), correlation or concordance (Lin's)")
@@ -913,21 +914,24 @@ void RegisterBenchCommand(CLI::App& app) {
   ss->add_flag("--force", sh->force, "overwrite --out / --viz");
   ss->callback([sh]() { RunBenchShape(*sh); });
   auto bp = std::make_shared<BenchPairsArgs>();
+  // Study options under their own headings of --help, apart from what every run needs.
+  static const std::string kGtNormalsGroup = "Study: ground-truth normals instead of the networks'";
+  static const std::string kRmSearchGroup = "Study: the rm-search method's search (defaults are the method's)";
   CLI::App* ps = bench->add_subcommand("pairs", "Relative-pose error of the full method, its ablations and the baselines on pair directories");
   ps->add_option("--pairs", bp->pairs, "directory of pair directories (view*.exr, mask*.png, gt.json)")->required();
   ps->add_option("--method", bp->methods, "full, no-rm, no-joint, no-aug, colmap, sift, ortho-sfm, identity (reference: R21 = I), rm-search (the rotation from the two RMs alone) (repeat or comma-separate), or all")
       ->delimiter(',')->capture_default_str();
   ps->add_option("--max-pairs", bp->max_pairs, "at most this many pairs (0 = all)")->capture_default_str();
   AddEstimateCliOptions(ps, &bp->common);
-  ps->add_flag("--gt-normals", bp->gt_normals, "the estimate methods take each pair's ground-truth normals (normal1/2.exr) under a random GBR per view plus noise, drawn as `bench match` draws them, instead of the networks', with the matcher's and solver's library defaults");
-  ps->add_option("--gt-noise", bp->gt_noise, "--gt-normals: noise on the distorted normals [deg]")->check(CLI::NonNegativeNumber)->capture_default_str();
-  ps->add_option("--gt-seed", bp->gt_seed, "--gt-normals: seed of the GBR and noise draws (that of `bench match --seed`)")->capture_default_str();
-  ps->add_flag("--rm-search-no-silhouette", bp->rm_search_no_silhouette, "rm-search: search every (phi, theta), not only the silhouettes' width curve W1(phi) = W2(theta) of the input masks");
-  ps->add_option("--rm-search-silhouette-weight", bp->rm_search_silhouette_weight, "rm-search: weight of the width term in the refinement")->check(CLI::NonNegativeNumber)->capture_default_str();
-  ps->add_option("--rm-search-phi-step", bp->rm_search_phi_step, "rm-search: phi step of the width curve's grid [deg]")->check(CLI::Range(0.1, 90.0))->capture_default_str();
-  ps->add_option("--rm-search-max-angle", bp->rm_search_max_angle, "rm-search: only rotations of at most this angle [deg] (a prior; 180 = none)")->check(CLI::Range(1.0, 180.0))->capture_default_str();
-  ps->add_option("--rm-search-keep", bp->rm_search_keep, "rm-search: grid maxima refined by Nelder-Mead")->check(CLI::PositiveNumber)->capture_default_str();
-  ps->add_option("--rm-search-eta-step", bp->rm_search_eta_step, "rm-search: eta grid step [deg]")->check(CLI::Range(0.5, 90.0))->capture_default_str();
+  ps->add_flag("--gt-normals", bp->gt_normals, "the estimate methods take each pair's ground-truth normals (normal1/2.exr) under a random GBR per view plus noise, drawn as `bench match` draws them, instead of the networks', with the matcher's and solver's library defaults")->group(kGtNormalsGroup);
+  ps->add_option("--gt-noise", bp->gt_noise, "--gt-normals: noise on the distorted normals [deg]")->check(CLI::NonNegativeNumber)->capture_default_str()->group(kGtNormalsGroup);
+  ps->add_option("--gt-seed", bp->gt_seed, "--gt-normals: seed of the GBR and noise draws (that of `bench match --seed`)")->capture_default_str()->group(kGtNormalsGroup);
+  ps->add_flag("--rm-search-no-silhouette", bp->rm_search_no_silhouette, "rm-search: search every (phi, theta), not only the silhouettes' width curve W1(phi) = W2(theta) of the input masks")->group(kRmSearchGroup);
+  ps->add_option("--rm-search-silhouette-weight", bp->rm_search_silhouette_weight, "rm-search: weight of the width term in the refinement")->check(CLI::NonNegativeNumber)->capture_default_str()->group(kRmSearchGroup);
+  ps->add_option("--rm-search-phi-step", bp->rm_search_phi_step, "rm-search: phi step of the width curve's grid [deg]")->check(CLI::Range(0.1, 90.0))->capture_default_str()->group(kRmSearchGroup);
+  ps->add_option("--rm-search-max-angle", bp->rm_search_max_angle, "rm-search: only rotations of at most this angle [deg] (a prior; 180 = none)")->check(CLI::Range(1.0, 180.0))->capture_default_str()->group(kRmSearchGroup);
+  ps->add_option("--rm-search-keep", bp->rm_search_keep, "rm-search: grid maxima refined by Nelder-Mead")->check(CLI::PositiveNumber)->capture_default_str()->group(kRmSearchGroup);
+  ps->add_option("--rm-search-eta-step", bp->rm_search_eta_step, "rm-search: eta grid step [deg]")->check(CLI::Range(0.5, 90.0))->capture_default_str()->group(kRmSearchGroup);
   ps->add_option("--model-normal-noaug", bp->model_normal_noaug, "extractor trained without GBR augmentation (no-aug)")->capture_default_str();
   ps->add_option("--out", bp->out, "output directory: pairs.json (per-pair rows, summary) and table.txt");
   ps->add_option("--outputs-dir", bp->outputs_dir, "write every estimate's outputs (pose.json, matches.png, cameras.png, ...) here");

@@ -75,6 +75,12 @@ TEST_F(Cli, HelpAndVersion) {
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << sub;
   }
+  // bench pairs lists its study options under their own headings, after the options every run needs.
+  const std::string pairs_help = Exec("bench pairs --help").out;
+  const size_t study = pairs_help.find("Study: the rm-search method's search");
+  ASSERT_NE(study, std::string::npos) << pairs_help;
+  EXPECT_GT(pairs_help.find("--rm-search-keep"), study);
+  EXPECT_LT(pairs_help.find("--out TEXT"), pairs_help.find("Study: ground-truth normals"));
   EXPECT_NE(Exec("").code, 0);
   EXPECT_NE(Exec("nosuchcommand").code, 0);
 }
@@ -177,6 +183,9 @@ TEST_F(Cli, MoreBadInputsGetOneLine) {
   EXPECT_FALSE(fs::exists(P("m.pt")));
   ExpectOneLineError("bench shape --lookup-report --lookup-cells 48 --pairs " + dir_.string(), "--lookup-cells must divide");
   ExpectOneLineError("bench shape --lookup-report --pairs " + P("no-pairs"), "no-pairs");
+  // bench match takes `match`'s normal-feature model by default (it used to require --model).
+  ExpectOneLineError("bench match --pairs " + P("no-pairs"), "no-pairs: not a directory");
+  ExpectOneLineError("bench match --pairs " + dir_.string(), "no pair directory");
 }
 
 TEST_F(Cli, ShapeSilhouetteBaselineWritesOutputs) {
