@@ -20,9 +20,6 @@
 #include "reflpose/pipeline/view_warp.h"
 #include "reflpose/pipeline/solver_study.h"
 
-#ifndef REFLPOSE_SOURCE_DIR
-#define REFLPOSE_SOURCE_DIR "."
-#endif
 
 namespace reflpose::cli {
 namespace {
@@ -590,7 +587,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
 }
 
 struct BenchShapeArgs {
-  std::string pairs, model = std::string(REFLPOSE_SOURCE_DIR) + "/models/sfs/model.pt", out, viz;
+  std::string pairs, model = CommittedModel("sfs"), out, viz;
   int max_pairs = 0, viz_count = 6, threads = 2, iterations = 0;
   bool force = false, no_integrate = false, silhouette = false, flip_average = false, lookup_report = false;
   int lookup_cells = 32;
@@ -702,7 +699,7 @@ struct BenchPairsArgs {
   std::string pairs, out, outputs_dir;
   std::vector<std::string> methods = {"full"};
   EstimateCliArgs common;
-  std::string model_normal_noaug = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_nogbr/model.pt";
+  std::string model_normal_noaug = CommittedModel("feature_normal_nogbr");
   int max_pairs = 0;
   bool force = false;
   bool gt_normals = false;
@@ -796,7 +793,7 @@ void RegisterBenchCommand(CLI::App& app) {
   auto m = std::make_shared<BenchMatchArgs>();
   CLI::App* ms = bench->add_subcommand("match", "Match precision (normal maps and RMs) and match->solve rotation error on rendered pairs (random GBR + noise on GT normals)");
   ms->add_option("--pairs", m->pairs, "directory of pair directories (reflpose dataset output)")->required();
-  m->model = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";  // match's default
+  m->model = CommittedModel("feature_normal_gbr");  // match's default
   ms->add_option("--model", m->model, "normal-map feature extractor (.pt)")->capture_default_str();
   ms->add_option("--rm-matcher", m->rm_matcher, "reflection matches: align (photometric eta sweep after step 1), sift, learned (--model-rmap) or none")
       ->check(CLI::IsMember({"align", "sift", "learned", "none"}))->capture_default_str();

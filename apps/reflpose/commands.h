@@ -43,6 +43,9 @@ inline CLI::Validator FiniteNumberCheck(bool allow_zero) {
 inline const CLI::Validator kPositive = FiniteNumberCheck(false);
 inline const CLI::Validator kNonNegative = FiniteNumberCheck(true);
 
+// models/<name>/model.pt of the source tree: the committed weights the subcommands default to.
+std::string CommittedModel(const std::string& name);
+
 // Refuses to overwrite an existing file unless force is set.
 void CheckOutputFile(const std::string& path, bool force);
 // Creates an output directory; refuses one that holds files unless force is set.

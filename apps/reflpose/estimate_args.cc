@@ -7,15 +7,12 @@
 
 #include "commands.h"
 
-#ifndef REFLPOSE_SOURCE_DIR
-#define REFLPOSE_SOURCE_DIR "."
-#endif
 
 namespace reflpose::cli {
 
 EstimateCliArgs::EstimateCliArgs()
-    : model_sfs(std::string(REFLPOSE_SOURCE_DIR) + "/models/sfs/model.pt"),
-      model_normal(std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt") {
+    : model_sfs(CommittedModel("sfs")),
+      model_normal(CommittedModel("feature_normal_gbr")) {
   matcher.dense_step1 = EstimateOptions{}.matcher.dense_step1;  // off in `estimate` (EstimateOptions)
 }
 

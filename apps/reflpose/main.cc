@@ -10,8 +10,15 @@
 #ifndef REFLPOSE_VERSION
 #define REFLPOSE_VERSION "0.0.0"
 #endif
+#ifndef REFLPOSE_SOURCE_DIR
+#define REFLPOSE_SOURCE_DIR "."
+#endif
 
 namespace reflpose::cli {
+
+std::string CommittedModel(const std::string& name) {
+  return std::string(REFLPOSE_SOURCE_DIR) + "/models/" + name + "/model.pt";
+}
 
 void CheckOutputFile(const std::string& path, bool force) {
   namespace fs = std::filesystem;

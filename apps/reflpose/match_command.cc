@@ -12,17 +12,14 @@
 #include "reflpose/pipeline/matcher.h"
 #include "reflpose/solver/two_step.h"
 
-#ifndef REFLPOSE_SOURCE_DIR
-#define REFLPOSE_SOURCE_DIR "."
-#endif
 
 namespace reflpose::cli {
 namespace {
 
 struct MatchArgs {
   std::string image1, mask1, normal1, image2, mask2, normal2, out, viz;
-  std::string model_normal = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_normal_gbr/model.pt";
-  std::string model_rmap = std::string(REFLPOSE_SOURCE_DIR) + "/models/feature_rmap_gbr/model.pt";
+  std::string model_normal = CommittedModel("feature_normal_gbr");
+  std::string model_rmap = CommittedModel("feature_rmap_gbr");
   std::string rm_matcher = "align";
   int work_size = 128, threads = 2;
   bool force = false, no_rmap = false, no_step1_depth = false;

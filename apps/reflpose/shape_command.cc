@@ -13,16 +13,13 @@
 #include "reflpose/pipeline/single_view.h"
 #include "reflpose/pipeline/training_data.h"
 
-#ifndef REFLPOSE_SOURCE_DIR
-#define REFLPOSE_SOURCE_DIR "."
-#endif
 
 namespace reflpose::cli {
 namespace {
 
 struct ShapeArgs {
   std::string image, mask, out, split;
-  std::string model = std::string(REFLPOSE_SOURCE_DIR) + "/models/sfs/model.pt";
+  std::string model = CommittedModel("sfs");
   bool force = false, silhouette = false, no_integrate = false;
   SingleViewOptions o;
 };
