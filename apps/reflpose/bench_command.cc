@@ -160,6 +160,7 @@ struct BenchMatchArgs {
   double silhouette_retry_threshold = MatchPipelineOptions{}.silhouette_retry_threshold;
   int silhouette_retry_seeds = MatchPipelineOptions{}.silhouette_retry_seeds;
   int silhouette_retry_warp_rounds = MatchPipelineOptions{}.silhouette_retry_warp_rounds;
+  int silhouette_retry_rotation_search = MatchPipelineOptions{}.silhouette_retry_rotation_search;
   double rotation_search_step = RmRotationSearchOptions{}.step_deg, rotation_search_eta_step = RmRotationSearchOptions{}.eta_step_deg;
   double rotation_search_max_eta = RmRotationSearchOptions{}.max_eta_deg;
   int rotation_search_texels = RmRotationSearchOptions{}.grid_texels;
@@ -325,6 +326,7 @@ void RunBenchMatch(const BenchMatchArgs& a) {
   o.matcher.silhouette_retry_threshold = a.silhouette_retry_threshold;
   o.matcher.silhouette_retry_seeds = a.silhouette_retry_seeds;
   o.matcher.silhouette_retry_warp_rounds = a.silhouette_retry_warp_rounds;
+  o.matcher.silhouette_retry_rotation_search = a.silhouette_retry_rotation_search;
   o.matcher.rotation_search.step_deg = a.rotation_search_step;
   o.matcher.rotation_search.eta_step_deg = a.rotation_search_eta_step;
   o.matcher.rotation_search.max_eta_deg = a.rotation_search_max_eta;
@@ -818,6 +820,7 @@ void RegisterBenchCommand(CLI::App& app) {
   ms->add_option("--silhouette-retry-threshold", m->silhouette_retry_threshold, "silhouette retry: largest relative width mismatch accepted")->check(kPositive)->capture_default_str();
   ms->add_option("--silhouette-retry-seeds", m->silhouette_retry_seeds, "silhouette retry: other RANSAC seeds tried")->check(kNonNegative)->capture_default_str();
   ms->add_option("--silhouette-retry-warp-rounds", m->silhouette_retry_warp_rounds, "silhouette retry: one more retry by warped matching with this many rounds (0 = none)")->check(kNonNegative)->capture_default_str();
+  ms->add_option("--silhouette-retry-rotation-search", m->silhouette_retry_rotation_search, "silhouette retry: one more retry with this many rotation-search starts (0 = none; 4 before stop 42)")->check(kNonNegative)->capture_default_str();
   ms->add_option("--silhouette-sigma", m->silhouette_sigma, "silhouette-width term: spread of the width difference, as a fraction of the mean width")->check(kPositive)->capture_default_str();
   ms->add_option("--rotation-search-starts", m->rotation_search_starts, "align refinement: more starts from a grid search of R21 on the two RMs alone, GBRs at the canonical estimates (0 = off)")->check(kNonNegative)->capture_default_str();
   ms->add_option("--rotation-search-step", m->rotation_search_step, "rotation-search starts: phi, theta grid step [deg]")->check(CLI::Range(1.0, 90.0))->capture_default_str();

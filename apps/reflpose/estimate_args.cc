@@ -27,7 +27,8 @@ void AddMatcherCliOptions(CLI::App* sub, MatcherCliArgs* a) {
   sub->add_flag("--warp-keep-unwarped", a->warp_keep_unwarped, "--warp-rounds: also match without the warp and keep the answer whose RM refinement objective is larger (costs both)");
   sub->add_option("--canonical-prior", a->canonical_prior, "RM refinement: weight of a Gaussian prior that centres both views' GBRs on each view's canonical-GBR estimate of its distortion (0 = off; docs/matching.md \"Canonical-GBR prior\")")->check(kNonNegative)->capture_default_str();
   sub->add_option("--family-measure", a->family_measure, "RM alignment: weight f of the GBR priors' volume factor along step 1's family, (sin^2 eta)^(f e) on the eta sweep's and the refinement's RM score and f w log(sin^2 eta) beside the canonical prior (0 = off; opt-in; docs/matching.md \"The family's volume factor\")")->check(kNonNegative)->capture_default_str();
-  sub->add_flag("--silhouette-retry", a->silhouette_retry, "retry an answer whose silhouette widths disagree (other RM refinements and RANSAC seeds; docs/matching.md \"Silhouette widths\")");
+  sub->add_flag("--silhouette-retry", a->silhouette_retry, "retry an answer whose silhouette widths disagree (the silhouette term in the RM refinement, other RANSAC seeds, warped matching; more accurate on GBR-distorted inputs, several times slower on the retried pairs; docs/matching.md \"Silhouette widths\")");
+  sub->add_option("--silhouette-retry-warp-rounds", a->silhouette_retry_warp_rounds, "--silhouette-retry: rounds of its warped-matching retry (0 = no such retry)")->check(kNonNegative)->capture_default_str();
   sub->add_flag("--no-refine-align", a->no_refine_align,
                 "RM alignment by the eta sweep alone, without refining all nine parameters (faster; docs/matching.md, \"Refined alignment\")");
 }
@@ -41,6 +42,7 @@ void ApplyMatcherCliArgs(const MatcherCliArgs& a, MatchPipelineOptions* o) {
   o->rm_align.canonical_prior_weight = a.canonical_prior;
   o->rm_align.family_measure = o->rm_align.refine_family_measure = a.family_measure;
   o->silhouette_retry = a.silhouette_retry;
+  o->silhouette_retry_warp_rounds = a.silhouette_retry_warp_rounds;
   o->dense_step1 = a.dense_step1;
 }
 

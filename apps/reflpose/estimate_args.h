@@ -20,11 +20,12 @@ struct MatcherCliArgs {
   double canonical_prior = RmAlignOptions{}.canonical_prior_weight;
   double family_measure = RmAlignOptions{}.family_measure;
   bool silhouette_retry = MatchPipelineOptions{}.silhouette_retry;
+  int silhouette_retry_warp_rounds = MatchPipelineOptions{}.silhouette_retry_warp_rounds;
   bool dense_step1 = MatchPipelineOptions{}.dense_step1;
 };
 
 // Adds --guided, --no-refine-align, --second-step1, --warp-rounds, --warp-keep-unwarped,
-// --canonical-prior, --family-measure, --silhouette-retry and --[no-]dense-step1 to `sub`.
+// --canonical-prior, --family-measure, --silhouette-retry, --silhouette-retry-warp-rounds and --[no-]dense-step1 to `sub`.
 void AddMatcherCliOptions(CLI::App* sub, MatcherCliArgs* a);
 
 // Sets those options in `o`.

@@ -31,7 +31,9 @@ Vec3 ReflectionFromDisk(double a, double b) {
 
 Vec2 DiskFromReflection(const Vec3& l) {
   const double r = std::acos(std::clamp(-l.z(), -1.0, 1.0)) / kPi;  // angle from omega_o / pi
-  const double h = std::hypot(l.x(), l.y());
+  // sqrt rather than std::hypot: |l| = 1, so nothing over- or underflows, and it is several times
+  // cheaper in the RM alignment's lookups (the two differ by at most an ulp).
+  const double h = std::sqrt(l.x() * l.x() + l.y() * l.y());
   if (h < 1e-15) return Vec2(r > 0.5 ? r : 0.0, 0.0);
   return Vec2(r * l.x() / h, r * l.y() / h);
 }

@@ -5,6 +5,10 @@
 #include <limits>
 #include <stdexcept>
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
 namespace reflpose {
 
 std::string DenseMatchOptions::Check() const {
@@ -44,53 +48,78 @@ std::vector<DenseMatch> MatchDense(const FeatureMatrix& F1, const FeatureMatrix&
   std::vector<float> best_s(n1, -2.0f);
   std::vector<float> second_s(n1, -2.0f);
   std::vector<char> keep(n1, 0);
-  std::vector<float> col_best(n2, -2.0f);
-  std::vector<int> col_arg(n2, -1);
   const FeatureMatrix F2t = F2.transpose();
-  FeatureMatrix S;
-  for (Eigen::Index b0 = 0; b0 < n1; b0 += o.block_rows) {
-    const Eigen::Index nb = std::min<Eigen::Index>(o.block_rows, n1 - b0);
-    S.noalias() = F1.middleRows(b0, nb) * F2t;  // nb x n2 cosine similarities
-    if (gate) gate(b0, &S);
-    // Column maxima for the mutual check (serial: cheap next to the product).
-    for (Eigen::Index r = 0; r < nb; ++r) {
-      const float* row = S.row(r).data();
-      for (Eigen::Index j = 0; j < n2; ++j) {
-        if (row[j] > col_best[j] && row[j] > -1.0f) {
-          col_best[j] = row[j];
-          col_arg[j] = static_cast<int>(b0 + r);
+  // The blocks are shared out among the threads in contiguous runs (schedule(static)); each thread
+  // forms its blocks' products, scans their rows and keeps column maxima of its own. Merged in
+  // thread order with a strict comparison, these give the first row of the best similarity, as a
+  // serial pass over the blocks would.
+  const Eigen::Index nblocks = (n1 + o.block_rows - 1) / o.block_rows;
+  int nthreads = 1;
+#ifdef _OPENMP
+  nthreads = std::max<int>(1, std::min<Eigen::Index>(omp_get_max_threads(), nblocks));
+#endif
+  std::vector<std::vector<float>> col_best_t(nthreads, std::vector<float>(n2, -2.0f));
+  std::vector<std::vector<int>> col_arg_t(nthreads, std::vector<int>(n2, -1));
+#pragma omp parallel num_threads(nthreads)
+  {
+    int t = 0;
+#ifdef _OPENMP
+    t = omp_get_thread_num();
+#endif
+    std::vector<float>& col_best = col_best_t[t];
+    std::vector<int>& col_arg = col_arg_t[t];
+    FeatureMatrix S;
+#pragma omp for schedule(static)
+    for (Eigen::Index blk = 0; blk < nblocks; ++blk) {
+      const Eigen::Index b0 = blk * o.block_rows;
+      const Eigen::Index nb = std::min<Eigen::Index>(o.block_rows, n1 - b0);
+      S.noalias() = F1.middleRows(b0, nb) * F2t;  // nb x n2 cosine similarities
+      if (gate) gate(b0, &S);
+      for (Eigen::Index r = 0; r < nb; ++r) {
+        const float* row = S.row(r).data();
+        for (Eigen::Index j = 0; j < n2; ++j) {  // column maxima for the mutual check
+          if (row[j] > col_best[j] && row[j] > -1.0f) {
+            col_best[j] = row[j];
+            col_arg[j] = static_cast<int>(b0 + r);
+          }
         }
+        const Eigen::Index jb = std::max_element(row, row + n2) - row;
+        const float sb = row[jb];
+        const Eigen::Index i = b0 + r;
+        best_j[i] = static_cast<int>(jb);
+        best_s[i] = sb;
+        if (!(sb > o.min_similarity) || sb <= -1.0f) continue;
+        bool ok = true;
+        // The best similarity outside radius^2 r2 of the best (a second pass for kept spread rows).
+        auto second_outside = [&](double r2) {
+          float second = -2.0f;
+          for (Eigen::Index j = 0; j < n2; ++j) {
+            if (row[j] > second && (P2.row(j) - P2.row(jb)).squaredNorm() > r2) second = row[j];
+          }
+          return second;
+        };
+        if (o.filter == MatchFilter::kCandidateSpread) {
+          const float thr = static_cast<float>(o.spread_fraction * sb);
+          for (Eigen::Index j = 0; j < n2 && ok; ++j) {
+            if (row[j] >= thr && (P2.row(j) - P2.row(jb)).squaredNorm() > r2_spread) ok = false;
+          }
+          if (ok) second_s[i] = second_outside(r2_spread);
+        } else {
+          second_s[i] = second_outside(r2_neigh);
+          ok = second_s[i] < o.ratio * sb;
+        }
+        keep[i] = ok;
       }
     }
-#pragma omp parallel for schedule(static)
-    for (Eigen::Index r = 0; r < nb; ++r) {
-      const float* row = S.row(r).data();
-      const Eigen::Index jb = std::max_element(row, row + n2) - row;
-      const float sb = row[jb];
-      const Eigen::Index i = b0 + r;
-      best_j[i] = static_cast<int>(jb);
-      best_s[i] = sb;
-      if (!(sb > o.min_similarity) || sb <= -1.0f) continue;
-      bool ok = true;
-      // The best similarity outside radius^2 r2 of the best (a second pass for kept spread rows).
-      auto second_outside = [&](double r2) {
-        float second = -2.0f;
-        for (Eigen::Index j = 0; j < n2; ++j) {
-          if (row[j] > second && (P2.row(j) - P2.row(jb)).squaredNorm() > r2) second = row[j];
-        }
-        return second;
-      };
-      if (o.filter == MatchFilter::kCandidateSpread) {
-        const float thr = static_cast<float>(o.spread_fraction * sb);
-        for (Eigen::Index j = 0; j < n2 && ok; ++j) {
-          if (row[j] >= thr && (P2.row(j) - P2.row(jb)).squaredNorm() > r2_spread) ok = false;
-        }
-        if (ok) second_s[i] = second_outside(r2_spread);
-      } else {
-        second_s[i] = second_outside(r2_neigh);
-        ok = second_s[i] < o.ratio * sb;
+  }
+  std::vector<float> col_best = std::move(col_best_t[0]);
+  std::vector<int> col_arg = std::move(col_arg_t[0]);
+  for (int t = 1; t < nthreads; ++t) {
+    for (Eigen::Index j = 0; j < n2; ++j) {
+      if (col_best_t[t][j] > col_best[j]) {
+        col_best[j] = col_best_t[t][j];
+        col_arg[j] = col_arg_t[t][j];
       }
-      keep[i] = ok;
     }
   }
   for (Eigen::Index i = 0; i < n1; ++i) {

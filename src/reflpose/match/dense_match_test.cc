@@ -6,6 +6,8 @@
 #include <numeric>
 #include <random>
 
+#include <omp.h>
+
 namespace reflpose {
 namespace {
 
@@ -169,6 +171,48 @@ TEST(DenseMatch, MutualCheckDropsOneSidedMatches) {
   EXPECT_EQ(m[0].i, 0);
   o.mutual = false;
   EXPECT_EQ(MatchDense(F1, P1, F2, P2, o).size(), 2u);
+}
+
+// The blocks are shared among the threads and each keeps column maxima of its own; merged, they
+// must give what one thread gives, ties included: where two rows of view 1 are equally similar to a
+// view-2 row, the mutual check looks back at the first of them.
+TEST(DenseMatch, ThreadsGiveTheOneThreadResult) {
+  const int n = 700;
+  FeatureMatrix F1 = RandomFeatures(n, 12, 11), P1 = GridPositions(n);
+  // Exact ties between rows i and n - 1 - i (i < 50): far apart, so in different threads' blocks.
+  for (int i = 0; i < 50; ++i) F1.row(n - 1 - i) = F1.row(i);
+  FeatureMatrix F2 = RandomFeatures(n, 12, 12) * 0.5f + F1 * 0.5f;
+  NormalizeRows(&F2);
+  const FeatureMatrix P2 = GridPositions(n);
+  const int threads = omp_get_max_threads();
+  for (MatchFilter f : {MatchFilter::kCandidateSpread, MatchFilter::kRatio}) {
+    for (int rows : {37, 256}) {
+      DenseMatchOptions o;
+      o.filter = f;
+      o.block_rows = rows;
+      o.mutual_radius = 0.5;  // only the first of two tied rows passes the mutual check
+      omp_set_num_threads(1);
+      const auto ref = MatchDense(F1, P1, F2, P2, o);
+      omp_set_num_threads(2);
+      const auto m = MatchDense(F1, P1, F2, P2, o);
+      omp_set_num_threads(threads);
+      ASSERT_GT(ref.size(), 50u);
+      ASSERT_EQ(m.size(), ref.size()) << rows;
+      for (size_t k = 0; k < m.size(); ++k) {
+        EXPECT_EQ(m[k].i, ref[k].i);
+        EXPECT_EQ(m[k].j, ref[k].j);
+        EXPECT_EQ(m[k].similarity, ref[k].similarity);
+        EXPECT_EQ(m[k].second, ref[k].second);
+      }
+      int first = 0, second = 0;  // matches of the tied rows: the first twins, the second twins
+      for (const auto& x : m) {
+        first += x.i < 50;
+        second += x.i >= n - 50;
+      }
+      EXPECT_GT(first, 5);
+      EXPECT_EQ(second, 0);
+    }
+  }
 }
 
 TEST(DenseMatch, BadShapesThrow) {

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <exception>
 #include <limits>
+#include <map>
 #include <memory>
 #include <stdexcept>
 
@@ -339,8 +340,47 @@ MatchResult MatchViews(const ViewInput& v1, const ViewInput& v2, const MatchPipe
   return r;
 }
 
+namespace {
+
+// What the answers of one silhouette retry share (MatchPipelineOptions::silhouette_retry): the
+// variants differ only in the RM refinement's options, the RANSAC seed and the warped matching,
+// so the features, the crops' depth and the unwarped rows are formed once, and step 1 (with the
+// dense step) once per seed. Everything cached is what the uncached run computes, so the answers
+// are the same to the last digit (test Matcher.SilhouetteRetryAnswersMatchTheirUncachedRuns).
+struct RetryCache {
+  bool features = false;
+  FeatureMatrix F1, P1, F2, P2;
+  bool depth = false;
+  Image D1, D2;
+  bool rows = false;
+  Correspondences corrs;
+  std::vector<Vec2> px1, px2;
+  std::vector<float> px_ratio, px_similarity;
+  std::map<uint64_t, Step1Result> raw_step1;  // RANSAC seed -> RunStep1 on the unwarped rows
+  struct AfterStep1 {                         // RANSAC seed -> step 1 after the dense step (no warp)
+    Step1Result step1;
+    std::vector<char> first_inliers;
+    bool dense_applied = false;
+    std::vector<PixelNormalCorr> dense_rows;
+    DenseStep1Stats dense_stats;
+  };
+  std::map<uint64_t, AfterStep1> after_step1;
+};
+
+MatchResult MatchCroppedImpl(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, const ViewInput& c2,
+                             const Crop& crop2, RmGrid rm2_in, const MatchPipelineOptions& o, RetryCache* cache);
+
+}  // namespace
+
 MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, const ViewInput& c2,
                          const Crop& crop2, RmGrid rm2_in, const MatchPipelineOptions& o) {
+  return MatchCroppedImpl(c1, crop1, std::move(rm1_in), c2, crop2, std::move(rm2_in), o, nullptr);
+}
+
+namespace {
+
+MatchResult MatchCroppedImpl(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, const ViewInput& c2,
+                             const Crop& crop2, RmGrid rm2_in, const MatchPipelineOptions& o, RetryCache* cache) {
   if (c1.normals.empty() || c2.normals.empty()) throw std::invalid_argument("MatchCropped needs both views' normal maps");
   if (o.second_step1 && o.rm_matcher == "align") {
     MatchPipelineOptions oa = o;
@@ -370,16 +410,22 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   if (o.silhouette_retry && o.rm_matcher == "align") {
     MatchPipelineOptions oa = o;
     oa.silhouette_retry = false;
-    MatchResult first = MatchCropped(c1, crop1, rm1_in, c2, crop2, rm2_in, oa);
+    RetryCache shared;
+    RetryCache* rc = o.silhouette_retry_cache ? &shared : nullptr;
+    // One extractor for every answer (the warped retry extracts features again).
+    if (rc && !oa.normal_extractor) oa.normal_extractor = FeatureExtractor::Load(oa.normal_model, oa.threads);
+    MatchResult first = MatchCroppedImpl(c1, crop1, rm1_in, c2, crop2, rm2_in, oa, rc);
     const double thr = o.silhouette_retry_threshold;
     if (first.silhouette_mismatch < 0.0 || first.silhouette_mismatch <= thr) return first;
     std::vector<MatchPipelineOptions> variants;
     MatchPipelineOptions v = oa;
     v.rm_align.silhouette_weight = o.silhouette_retry_weight;
     variants.push_back(v);
-    v = oa;
-    v.rm_align.rotation_search_starts = 4;
-    variants.push_back(v);
+    if (o.silhouette_retry_rotation_search > 0) {
+      v = oa;
+      v.rm_align.rotation_search_starts = o.silhouette_retry_rotation_search;
+      variants.push_back(v);
+    }
     for (int k = 1; k <= o.silhouette_retry_seeds; ++k) {
       v = oa;
       v.rm_align.silhouette_weight = o.silhouette_retry_weight;
@@ -394,7 +440,7 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     }
     std::vector<MatchResult> answers;
     answers.push_back(std::move(first));
-    for (const MatchPipelineOptions& vo : variants) answers.push_back(MatchCropped(c1, crop1, rm1_in, c2, crop2, rm2_in, vo));
+    for (const MatchPipelineOptions& vo : variants) answers.push_back(MatchCroppedImpl(c1, crop1, rm1_in, c2, crop2, rm2_in, vo, rc));
     int keep = -1;
     for (int k = 0; k < static_cast<int>(answers.size()); ++k) {
       const MatchResult& a = answers[k];
@@ -475,15 +521,27 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     }
     return out;
   };
-  const FeatureMatrix F1 = with_shape(extractor->Extract(feature_input(c1.normals, c1.mask), c1.mask, &P1), P1, c1.normals);
-  const FeatureMatrix F2 = with_shape(extractor->Extract(feature_input(c2.normals, c2.mask), c2.mask, &P2), P2, c2.normals);
+  FeatureMatrix F1, F2;
+  if (cache && cache->features) {
+    F1 = cache->F1, P1 = cache->P1, F2 = cache->F2, P2 = cache->P2;
+  } else {
+    F1 = with_shape(extractor->Extract(feature_input(c1.normals, c1.mask), c1.mask, &P1), P1, c1.normals);
+    F2 = with_shape(extractor->Extract(feature_input(c2.normals, c2.mask), c2.mask, &P2), P2, c2.normals);
+    if (cache) {
+      cache->F1 = F1, cache->P1 = P1, cache->F2 = F2, cache->P2 = P2;
+      cache->features = true;
+    }
+  }
   r.time_features_s = Since(t);
 
   t = std::chrono::steady_clock::now();
   // Depth of each crop's normals integrated on its own (input px: x side / size), for step 1.
   Image D1, D2;
   const bool dense = o.dense_step1 && (o.guided || o.rm_matcher == "align");
-  if (o.integrate_depth || dense || !o.warp2.empty() || o.warp2_step1_rounds > 0) {
+  if (cache && cache->depth) {
+    D1 = cache->D1;
+    D2 = cache->D2;
+  } else if (o.integrate_depth || dense || !o.warp2.empty() || o.warp2_step1_rounds > 0) {
     // The two crops at once (each a sparse solve of its own).
     std::exception_ptr e1, e2;  // an exception must not leave an OpenMP section
 #pragma omp parallel sections num_threads(2)
@@ -495,6 +553,11 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     }
     if (e1) std::rethrow_exception(e1);
     if (e2) std::rethrow_exception(e2);
+    if (cache) {
+      cache->D1 = D1;
+      cache->D2 = D2;
+      cache->depth = true;
+    }
   }
   auto rows_of_p = [&](const std::vector<DenseMatch>& m, const FeatureMatrix& P2s, MatchResult* out) {
     out->corrs.pixel_normal.clear();
@@ -528,7 +591,23 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     }
   };
   auto rows_of = [&](const std::vector<DenseMatch>& m, MatchResult* out) { rows_of_p(m, P2, out); };
-  rows_of(MatchDense(F1, P1, F2, P2, o.normal_match), &r);
+  if (cache && cache->rows) {
+    r.corrs = cache->corrs;
+    r.px1 = cache->px1;
+    r.px2 = cache->px2;
+    r.px_ratio = cache->px_ratio;
+    r.px_similarity = cache->px_similarity;
+  } else {
+    rows_of(MatchDense(F1, P1, F2, P2, o.normal_match), &r);
+    if (cache) {
+      cache->corrs = r.corrs;
+      cache->px1 = r.px1;
+      cache->px2 = r.px2;
+      cache->px_ratio = r.px_ratio;
+      cache->px_similarity = r.px_similarity;
+      cache->rows = true;
+    }
+  }
   r.time_match_s = Since(t);
   // Warped matching: view 2's surface moved by a point map, its features extracted again and
   // matched; the rows keep view 2's own pixels (the warped pixels' source positions).
@@ -570,6 +649,13 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     r.px_similarity = std::move(rows.px_similarity);
     warp_step1 = std::move(s1);
   };
+  // Step 1 on the unwarped rows (a retry's answers with one RANSAC seed share it).
+  auto raw_step1 = [&](const Step1Options& so) {
+    if (!cache) return RunStep1(UnitRows(r.corrs), so);
+    const auto it = cache->raw_step1.find(so.ransac.seed);
+    if (it != cache->raw_step1.end()) return it->second;
+    return cache->raw_step1[so.ransac.seed] = RunStep1(UnitRows(r.corrs), so);
+  };
   if (!o.warp2.empty()) {  // fixed candidates: the most step-1 inliers win
     std::vector<MatchResult> cand(o.warp2.size());
     std::vector<Step1Result> cand_s1(o.warp2.size());
@@ -600,7 +686,7 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   if (o.warp2_step1_rounds > 0 && !o.step1_override) {  // warps from step 1's own model
     if (!warp_step1) {
       const auto tk = std::chrono::steady_clock::now();
-      warp_step1 = RunStep1(UnitRows(r.corrs), warp_so);
+      warp_step1 = raw_step1(warp_so);
       r.time_step1_s += Since(tk);
       r.time_match_s += Since(tk);
     }
@@ -641,7 +727,20 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     Step1Options step1_options = o.align_solver.step1;
     step1_options.threads = std::max(1, o.threads);
     auto t1 = std::chrono::steady_clock::now();
-    if (o.step1_override) {
+    // A retry's answer without warped or moved rows continues from step 1 as an earlier answer with
+    // its RANSAC seed left it, after the dense step.
+    const bool after_cacheable = cache && !o.step1_override && !warp_step1 && o.warp2.empty() && o.warp2_step1_rounds == 0 &&
+                                 o.position_rounds == 0 && !o.guided;
+    const uint64_t seed = step1_options.ransac.seed;
+    const bool restored = after_cacheable && cache->after_step1.count(seed) > 0;
+    if (restored) {
+      const RetryCache::AfterStep1& a = cache->after_step1.at(seed);
+      r.step1 = a.step1;
+      r.first_step1_inliers = a.first_inliers;
+      r.dense_applied = a.dense_applied;
+      r.dense_rows = a.dense_rows;
+      r.dense_stats = a.dense_stats;
+    } else if (o.step1_override) {
       r.step1 = Step1Result{};
       r.step1.model = *o.step1_override;
       r.step1.ok = RescoreStep1(UnitRows(r.corrs), r.step1.model, step1_options, &r.step1);
@@ -649,9 +748,9 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     } else if (warp_step1) {
       r.step1 = std::move(*warp_step1);
     } else {
-      r.step1 = RunStep1(UnitRows(r.corrs), step1_options);
+      r.step1 = raw_step1(step1_options);
     }
-    r.first_step1_inliers = r.step1.inliers;
+    if (!restored) r.first_step1_inliers = r.step1.inliers;
     r.time_step1_s += Since(t1);
     for (int round = 0; round < o.position_rounds && r.step1.ok; ++round) {
       const double tp = o.align_solver.step1.pixel_threshold_px, tn = DegToRad(o.align_solver.step1.normal_threshold_deg);
@@ -704,7 +803,7 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
     } else if (o.guided) {
       guided_note = "guided re-matching not used (step 1 failed on the first rows: " + r.step1.message + ")";
     }
-    if (dense && r.step1.ok) {
+    if (dense && r.step1.ok && !restored) {
       const DenseStep1View a{&c1.normals, &c1.mask, &D1, r.crop1.x0, r.crop1.y0, r.crop1.side / r.crop1.size};
       const DenseStep1View b{&c2.normals, &c2.mask, &D2, r.crop2.x0, r.crop2.y0, r.crop2.side / r.crop2.size};
       const Correspondences rows = UnitRows(r.corrs);
@@ -718,6 +817,9 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
         r.dense_rows = std::move(drows);
       }
       r.time_step1_s += Since(t1);
+    }
+    if (after_cacheable && !restored) {
+      cache->after_step1[seed] = RetryCache::AfterStep1{r.step1, r.first_step1_inliers, r.dense_applied, r.dense_rows, r.dense_stats};
     }
     r.time_match_s += Since(t);
   }
@@ -910,6 +1012,8 @@ MatchResult MatchCropped(const ViewInput& c1, const Crop& crop1, RmGrid rm1_in, 
   add_note(&r);
   return r;
 }
+
+}  // namespace
 
 void SolverStart(const MatchResult& r, const MatchPipelineOptions& o, Correspondences* corrs, Step1Result* step1) {
   *corrs = r.corrs;

@@ -137,16 +137,21 @@ struct MatchPipelineOptions {
   // (direction theta). Every answer's relative mismatch is reported (MatchResult::
   // silhouette_mismatch). With silhouette_retry, an answer whose mismatch exceeds
   // silhouette_retry_threshold is retried: with the silhouette term in the RM refinement
-  // (rm_align.silhouette_weight = silhouette_retry_weight), with rotation-search starts
-  // (rm_align.rotation_search_starts = 4), and with silhouette_retry_seeds other RANSAC seeds for
-  // step 1 (with the term); of the answers within the threshold the one with the largest refinement
-  // objective is kept, else the one with the smallest mismatch. Not where a mask touches its
-  // image's border (Crop::clipped).
+  // (rm_align.silhouette_weight = silhouette_retry_weight), with silhouette_retry_seeds other RANSAC
+  // seeds for step 1 (with the term), with warped matching (silhouette_retry_warp_rounds rounds), and
+  // with rotation-search starts (rm_align.rotation_search_starts = silhouette_retry_rotation_search;
+  // off since stop 42: it changed no figure, docs/matching.md "Silhouette widths"); of the answers
+  // within the threshold the one with the largest refinement objective is kept, else the one with the
+  // smallest mismatch. Not where a mask touches its image's border (Crop::clipped).
   bool silhouette_retry = false;
   double silhouette_retry_threshold = 0.02;
   double silhouette_retry_weight = 0.1;
   int silhouette_retry_seeds = 2;
-  int silhouette_retry_warp_rounds = 0;  // > 0: one more retry, warped matching with this many rounds (warp2_step1_rounds)
+  int silhouette_retry_warp_rounds = 10;  // > 0: one more retry, warped matching with this many rounds (warp2_step1_rounds)
+  int silhouette_retry_rotation_search = 0;  // > 0: one more retry with this many rotation-search starts
+  // The retry's answers share the features, the crops' depth, the unwarped rows and step 1 per RANSAC
+  // seed (formed once; the answers are the same as without the sharing, which is there for the tests).
+  bool silhouette_retry_cache = true;
   // rm_align.rotation_search_starts > 0: the grid those starts come from (RmRotationCandidates).
   RmRotationSearchOptions rotation_search;
   float rm_min_confidence = 0.3f;  // RM texels matched (confidence of the estimate)

@@ -440,6 +440,7 @@ TEST(MatcherRendered, SilhouetteWidthsOfARenderedPairAndTheRetry) {
   ASSERT_GE(plain.silhouette_mismatch, 0.0) << plain.note;
   EXPECT_NE(plain.note.find("silhouette width mismatch"), std::string::npos) << plain.note;
   o.silhouette_retry = true;
+  o.silhouette_retry_warp_rounds = 0;  // the warped retry below
   o.silhouette_retry_threshold = 10.0;  // every answer passes
   const MatchResult passed = MatchViews(v1, v2, o);
   EXPECT_EQ(passed.silhouette_retries, 0);
@@ -448,7 +449,7 @@ TEST(MatcherRendered, SilhouetteWidthsOfARenderedPairAndTheRetry) {
   const MatchResult retried = MatchViews(v1, v2, o);
   std::printf("[silhouette retry] true mismatch %.4f, first %.4f, kept %.4f (answer %d)\n", true_mismatch,
               plain.silhouette_mismatch, retried.silhouette_mismatch, retried.silhouette_candidate);
-  EXPECT_EQ(retried.silhouette_retries, 2 + o.silhouette_retry_seeds);
+  EXPECT_EQ(retried.silhouette_retries, 1 + o.silhouette_retry_seeds);
   EXPECT_NE(retried.note.find("silhouette check"), std::string::npos) << retried.note;
   EXPECT_LE(retried.silhouette_mismatch, plain.silhouette_mismatch);
   ASSERT_EQ(retried.silhouette_answers.size(), static_cast<size_t>(retried.silhouette_retries + 1));
@@ -461,6 +462,25 @@ TEST(MatcherRendered, SilhouetteWidthsOfARenderedPairAndTheRetry) {
   }
   EXPECT_TRUE(passed.silhouette_answers.empty());
   EXPECT_GE(retried.time_match_s, plain.time_match_s);  // the retries' times are counted
+  // The answers share the features, the rows and step 1 per seed: the same answers as when each is
+  // formed from scratch, warped matching included.
+  o.silhouette_retry_warp_rounds = 2;
+  const MatchResult cached = MatchViews(v1, v2, o);
+  o.silhouette_retry_cache = false;
+  const MatchResult fresh = MatchViews(v1, v2, o);
+  ASSERT_EQ(cached.silhouette_answers.size(), fresh.silhouette_answers.size());
+  EXPECT_EQ(cached.silhouette_retries, 2 + o.silhouette_retry_seeds);
+  for (size_t k = 0; k < fresh.silhouette_answers.size(); ++k) {
+    EXPECT_EQ(cached.silhouette_answers[k].refined, fresh.silhouette_answers[k].refined) << k;
+    EXPECT_TRUE(cached.silhouette_answers[k].R21 == fresh.silhouette_answers[k].R21) << k;
+    EXPECT_EQ(cached.silhouette_answers[k].objective, fresh.silhouette_answers[k].objective) << k;
+    EXPECT_EQ(cached.silhouette_answers[k].mismatch, fresh.silhouette_answers[k].mismatch) << k;
+  }
+  EXPECT_EQ(cached.silhouette_candidate, fresh.silhouette_candidate);
+  EXPECT_TRUE(cached.step1.model.G21 == fresh.step1.model.G21);
+  EXPECT_EQ(cached.corrs.pixel_normal.size(), fresh.corrs.pixel_normal.size());
+  EXPECT_EQ(cached.align.corrs.size(), fresh.align.corrs.size());
+  EXPECT_LT(cached.time_features_s, fresh.time_features_s);  // formed once, not once per answer
 }
 
 TEST(MatcherRendered, EstimateKeepsTheRoundThatScoresBestOnRoundZerosRms) {
