@@ -412,9 +412,13 @@ MatchResult MatchCroppedImpl(const ViewInput& c1, const Crop& crop1, RmGrid rm1_
     oa.silhouette_retry = false;
     RetryCache shared;
     RetryCache* rc = o.silhouette_retry_cache ? &shared : nullptr;
-    // One extractor for every answer (the warped retry extracts features again).
+    // One extractor for every answer (the warped retry extracts features again); its loading counts
+    // as the first answer's feature time, where it would be without the sharing.
+    const auto tl = std::chrono::steady_clock::now();
     if (rc && !oa.normal_extractor) oa.normal_extractor = FeatureExtractor::Load(oa.normal_model, oa.threads);
+    const double load_s = Since(tl);
     MatchResult first = MatchCroppedImpl(c1, crop1, rm1_in, c2, crop2, rm2_in, oa, rc);
+    first.time_features_s += load_s;
     const double thr = o.silhouette_retry_threshold;
     if (first.silhouette_mismatch < 0.0 || first.silhouette_mismatch <= thr) return first;
     std::vector<MatchPipelineOptions> variants;
