@@ -733,8 +733,8 @@ MatchResult MatchCroppedImpl(const ViewInput& c1, const Crop& crop1, RmGrid rm1_
     auto t1 = std::chrono::steady_clock::now();
     // A retry's answer without warped or moved rows continues from step 1 as an earlier answer with
     // its RANSAC seed left it, after the dense step.
-    const bool after_cacheable = cache && !o.step1_override && !warp_step1 && o.warp2.empty() && o.warp2_step1_rounds == 0 &&
-                                 o.position_rounds == 0 && !o.guided;
+    const bool after_cacheable = cache && !o.step1_override && o.warp2.empty() && o.warp2_step1_rounds == 0 &&
+                                 o.position_rounds == 0 && !o.guided;  // (without a warp, warp_step1 is unset)
     const uint64_t seed = step1_options.ransac.seed;
     const bool restored = after_cacheable && cache->after_step1.count(seed) > 0;
     if (restored) {
